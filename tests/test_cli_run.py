@@ -1,0 +1,150 @@
+"""`uavsec run` and `uavsec show` through CliRunner, with a test double for the controller."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+import runner_doubles as doubles
+from typer.testing import CliRunner
+
+from uavsec_cli import cli_run, runner, store
+from uavsec_cli.cli import app
+from uavsec_cli.scenario import expand_cases, load_scenario, scenario_to_toml
+
+cli = CliRunner()
+
+SCENARIO = """
+name = "small"
+methods = ["online_mpc"]
+seeds = [0, 1]
+
+[sweep]
+"mpc.horizon" = [1, 3]
+"""
+
+
+@pytest.fixture
+def scenario_file(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(SCENARIO)
+    return path
+
+
+@pytest.fixture
+def use_case_fn(monkeypatch):
+    """Replace the controller by a test double."""
+
+    def use(case_fn):
+        monkeypatch.setattr(cli_run, "load_case_fn", lambda: case_fn)
+
+    use(doubles.fake_case)
+    return use
+
+
+def invoke(*args):
+    return cli.invoke(app, [str(a) for a in args])
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_run_stores_results_and_prints_a_summary(tmp_path, scenario_file, use_case_fn, workers):
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out, "--workers", workers)
+    assert result.exit_code == 0, result.output
+    root = out / "small"
+    cases = expand_cases(load_scenario(scenario_file))
+    assert store.completed_case_ids(root) == {c.case_id for c in cases}
+    assert (root / "scenario.toml").read_text() == scenario_to_toml(load_scenario(scenario_file))
+    for case in cases:
+        assert case.case_id in result.stdout
+    assert "mpc.horizon" in result.stdout
+    assert result.stdout.rstrip().endswith("4 cases: 4 ok")
+    again = invoke("run", scenario_file, "--out", out, "--workers", workers)
+    assert again.exit_code == 0 and "(stored)" in again.stdout
+
+
+def test_bad_scenario_exits_2_and_writes_nothing(tmp_path, use_case_fn):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "small"\n[mpc]\nhorizon = 0\n')
+    out = tmp_path / "results"
+    result = invoke("run", bad, "--out", out)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+    assert "mpc.horizon" in result.stderr
+    assert not out.exists()
+
+
+def test_out_that_is_a_file_is_bad_input(tmp_path, scenario_file, use_case_fn):
+    out = tmp_path / "file"
+    out.write_text("")
+    result = invoke("run", scenario_file, "--out", out)
+    assert result.exit_code == 2 and "not a folder" in result.stderr
+
+
+def test_missing_controller_fails_clearly_and_writes_nothing(tmp_path, scenario_file, monkeypatch):
+    def absent():
+        raise ModuleNotFoundError("No module named 'uavsec_cli.control.case_runner'")
+
+    monkeypatch.setattr(cli_run, "load_case_fn", absent)
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out)
+    assert result.exit_code == 1
+    assert "uavsec_cli.control.case_runner.run_case is not available" in result.stderr
+    assert not out.exists()
+
+
+def test_locked_folder_exits_2(tmp_path, scenario_file, use_case_fn):
+    out = tmp_path / "results"
+    with store.locked(out / "small", str(out / "small")):
+        result = invoke("run", scenario_file, "--out", out)
+    assert result.exit_code == 2
+    assert result.stderr == f"error: {out / 'small'} is in use by another uavsec run (pid {os.getpid()})\n"
+
+
+def test_ctrl_c_exits_130_and_keeps_finished_cases(tmp_path, scenario_file, use_case_fn):
+    use_case_fn(doubles.InterruptAfter(2))
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out, "--workers", 1)
+    assert result.exit_code == 130
+    assert "interrupted: 1 of 4 cases stored" in result.stderr
+    assert len(store.completed_case_ids(out / "small")) == 1
+
+
+def test_internal_failure_exits_1_with_a_logged_traceback(tmp_path, scenario_file, use_case_fn, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("store exploded")
+
+    monkeypatch.setattr(runner, "run_sweep", broken)
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out)
+    assert result.exit_code == 1
+    assert result.stderr.count("\n") == 1 and "RuntimeError: store exploded" in result.stderr
+    log = (out / "small" / "logs" / "error.log").read_text()
+    assert "Traceback" in log and "store exploded" in log
+
+
+def test_failed_cases_are_flagged(tmp_path, scenario_file, use_case_fn):
+    use_case_fn(doubles.failing_case)
+    result = invoke("run", scenario_file, "--out", tmp_path / "results", "--workers", 1)
+    assert result.exit_code == 0
+    assert "failed" in result.stdout and result.stdout.rstrip().endswith("4 cases: 2 failed, 2 ok")
+
+
+def test_show_prints_the_cases_table(tmp_path, scenario_file, use_case_fn):
+    out = tmp_path / "results"
+    assert invoke("run", scenario_file, "--out", out, "--workers", 1).exit_code == 0
+    result = invoke("show", out / "small")
+    assert result.exit_code == 0, result.output
+    for case in expand_cases(load_scenario(scenario_file)):
+        assert case.case_id in result.stdout
+    assert result.stdout.rstrip().endswith("4 cases: 4 ok")
+
+
+@pytest.mark.parametrize("make", ["missing", "plain"])
+def test_show_rejects_a_non_results_folder(tmp_path, make):
+    target = tmp_path / "x"
+    if make == "plain":
+        target.mkdir()
+    result = invoke("show", target)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1

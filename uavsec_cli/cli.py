@@ -1,0 +1,119 @@
+"""The ``uavsec`` command line (SPEC §12).
+
+Thin by design: each command parses its arguments, calls one library
+function and prints. To add a command, write one ``@app.command()`` function;
+load its scenario with :func:`load_or_exit` and wrap other input checks in
+:func:`exit_on_bad_input`, so bad input always ends the same way: one line
+``error: <message>`` on stderr and exit code 2, no traceback.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from .errors import UavsecError
+from .scenario import Case, Scenario, expand_cases, load_scenario, scenario_to_toml
+
+EXIT_BAD_INPUT = 2  # SPEC §12: bad input, a clear message and nothing written
+
+app = typer.Typer(
+    name="uavsec",
+    help="MPC-enabled UAV trajectory and secure beamforming/AN design.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+
+
+@app.callback()
+def main() -> None:
+    """MPC-enabled UAV trajectory and secure beamforming/AN design."""
+    # A callback keeps `uavsec` a group of commands even while it has one.
+
+
+# --------------------------------------------------------------------------
+# Helpers for commands
+# --------------------------------------------------------------------------
+
+
+def fail_bad_input(message: str) -> NoReturn:
+    """Print ``error: <message>`` to stderr and exit with code 2."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+@contextmanager
+def exit_on_bad_input() -> Iterator[None]:
+    """Turn a :class:`~uavsec_cli.errors.UavsecError` (ScenarioError,
+    UsageError) raised inside into one line on stderr and exit code 2."""
+    try:
+        yield
+    except UavsecError as err:
+        fail_bad_input(str(err))
+
+
+def load_or_exit(path: Path) -> Scenario:
+    """Load and validate a scenario; on any problem, exit 2 with one line."""
+    with exit_on_bad_input():
+        return load_scenario(path)
+
+
+def stdout_console() -> Console:
+    """A rich console on the current stdout (made per call, so tests capture it)."""
+    return Console(highlight=False)
+
+
+def cases_table(cases: Sequence[Case], title: str | None = None) -> Table:
+    """A rich table of cases: case_id, method, seed and one column per swept key."""
+    swept_keys = [key for key, _ in cases[0].swept] if cases else []
+    table = Table(title=title)
+    table.add_column("case_id", no_wrap=True, min_width=12)
+    table.add_column("method", no_wrap=True)
+    table.add_column("seed", justify="right")
+    for key in swept_keys:
+        table.add_column(key, justify="right")
+    for case in cases:
+        swept = [_format_value(value) for _, value in case.swept]
+        table.add_row(*(Text(cell) for cell in (case.case_id, case.method, str(case.seed), *swept)))
+    return table
+
+
+def _format_value(value: object) -> str:
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_format_value(v) for v in value) + "]"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+# --------------------------------------------------------------------------
+# Commands
+# --------------------------------------------------------------------------
+
+
+@app.command()
+def validate(
+    scenario: Annotated[
+        Path,
+        typer.Argument(metavar="SCENARIO.toml", help="The scenario file to check.", show_default=False),
+    ],
+) -> None:
+    """Check a scenario file; print its resolved form and its cases."""
+    resolved = load_or_exit(scenario)
+    cases = expand_cases(resolved)
+    typer.echo(scenario_to_toml(resolved), nl=False)
+    console = stdout_console()
+    console.print(cases_table(cases, title="cases"))
+    console.print(f"{len(cases)} case{'s' if len(cases) != 1 else ''}", markup=False)
+
+
+# `run` and `show` live in cli_run (sweep, store, summary); registered here.
+from . import cli_run  # noqa: E402  (cli_run imports this module lazily, inside its commands)
+
+app.command("run")(cli_run.run)
+app.command("show")(cli_run.show)

@@ -1,0 +1,264 @@
+"""The ``uavsec run`` and ``uavsec show`` commands (SPEC §12).
+
+:mod:`uavsec_cli.cli` registers :func:`run` and :func:`show` on its ``app``.
+Exit codes: 0 success, 2 bad input (one line on stderr, nothing written),
+1 internal failure (traceback in ``<out>/<name>/logs/error.log``), 130 Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+EXIT_INTERNAL = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+CASE_FN_PATH = "uavsec_cli.control.case_runner.run_case"
+STATUS_STYLES = {"ok": "green", "infeasible": "bold yellow", "failed": "bold red"}
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def load_case_fn():
+    """The production case function, imported only when a run needs it."""
+    from uavsec_cli.control.case_runner import run_case
+
+    return run_case
+
+
+def _case_fn_or_exit():
+    """:func:`load_case_fn`, or exit 1 with a clear message if the controller is missing."""
+    try:
+        return load_case_fn()
+    except ImportError as exc:
+        _fail_internal(f"the controller {CASE_FN_PATH} is not available ({exc})")
+
+
+def _fail_internal(message: str) -> NoReturn:
+    """One line on stderr and exit code 1."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(EXIT_INTERNAL)
+
+
+def _write_error_log(root: Path, text: str) -> Path | None:
+    """Write an internal failure's traceback to ``<root>/logs/error.log``; None if impossible."""
+    from uavsec_cli import store
+
+    path = root / store.LOG_DIR / "error.log"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        store.atomic_write_text(path, text)
+    except OSError:
+        return None
+    return path
+
+
+def format_cell(value) -> str:
+    """A stored value as short text: floats to 4 significant digits, NaN/None as '-'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+        items = value.tolist() if hasattr(value, "tolist") else value
+        if isinstance(items, list):
+            return "[" + ", ".join(format_cell(v) for v in items) + "]"
+        return format_cell(items)
+    return str(value)
+
+
+def status_text(status: str) -> Text:
+    """A status, coloured; anything but "ok" stands out."""
+    return Text(str(status), style=STATUS_STYLES.get(status, "bold red"))
+
+
+def status_counts(statuses: Sequence[str]) -> str:
+    """E.g. "6 cases: 5 ok, 1 failed"."""
+    counts = Counter(statuses)
+    parts = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    n = len(statuses)
+    return f"{n} case{'s' if n != 1 else ''}" + (f": {parts}" if parts else "")
+
+
+# --------------------------------------------------------------------------- run
+
+
+SUMMARY_HEADERS = (
+    ("n_slots", "slots"), ("reached_goal", "goal"), ("final_distance_m", "final dist [m]"),
+    ("mean_secrecy_bps_hz", "mean secrecy [bps/Hz]"), ("mean_transmit_power_w", "mean tx power [W]"),
+    ("wall_s", "wall [s]"),
+)
+
+
+def _column(table: Table, header: str, numeric: bool = False) -> None:
+    """Add a column that folds rather than truncates when the terminal is narrow."""
+    table.add_column(header, justify="right" if numeric else "left", overflow="fold")
+
+
+def summary_table(rows: Sequence[Mapping], title: str | None = None) -> Table:
+    """The rich table of a sweep summary (rows from :func:`uavsec_cli.runner.run_sweep`).
+
+    Cases stored by an earlier run are marked with ``*`` after their id.
+    """
+    swept_keys = list(rows[0]["swept"]) if rows else []
+    table = Table(title=title)
+    for header, numeric in (("case_id", False), ("method", False), ("seed", True)):
+        _column(table, header, numeric)
+    for key in swept_keys:
+        _column(table, key, numeric=True)
+    _column(table, "status")
+    for _, header in SUMMARY_HEADERS:
+        _column(table, header, numeric=True)
+    for row in rows:
+        case_id = row["case_id"] + ("*" if row.get("resumed") else "")
+        cells = [Text(case_id), Text(row["method"]), Text(str(row["seed"]))]
+        cells += [Text(format_cell(row["swept"].get(key))) for key in swept_keys]
+        cells.append(status_text(row["status"]))
+        cells += [Text(format_cell(row[name])) for name, _ in SUMMARY_HEADERS]
+        table.add_row(*cells)
+    return table
+
+
+def print_table(table: Table) -> None:
+    """Print a table on stdout; when stdout is not a terminal, never squash it."""
+    from uavsec_cli import cli
+
+    console = cli.stdout_console()
+    if not console.is_terminal:
+        needed = console.measure(table).maximum
+        if needed > console.width:
+            console = Console(highlight=False, width=needed)
+    console.print(table)
+
+
+def _interrupted(root: Path, cases: Sequence) -> NoReturn:
+    """Report how much of an interrupted sweep is stored, and exit 130."""
+    from uavsec_cli import store
+
+    done = len(store.completed_case_ids(root) & {c.case_id for c in cases}) if root.is_dir() else 0
+    typer.echo(f"interrupted: {done} of {len(cases)} cases stored in {root}; "
+               "run the same command again to resume", err=True)
+    raise typer.Exit(EXIT_INTERRUPTED)
+
+
+def _check_out_dir(out: Path) -> None:
+    """``--out`` must be a folder or not exist yet (checked before anything is written)."""
+    from uavsec_cli import cli
+
+    if out.exists() and not out.is_dir():
+        cli.fail_bad_input(f"--out {out}: exists and is not a folder")
+
+
+def _prepare(scenario_path: Path, out: Path):
+    """Load, validate and expand the scenario; exit 2 on bad input. Writes nothing."""
+    from uavsec_cli import cli
+    from uavsec_cli.scenario.loader import expand_cases, scenario_to_toml
+
+    scenario = cli.load_or_exit(scenario_path)
+    with cli.exit_on_bad_input():
+        cases = expand_cases(scenario)
+        text = scenario_to_toml(scenario)
+    _check_out_dir(out)
+    return scenario, cases, text
+
+
+def run(
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.toml", show_default=False,
+                                             help="The scenario file to run.")],
+    out: Annotated[Path, typer.Option("--out", help="Parent folder of the results; "
+                                      "they go to OUT/<scenario name>/.")] = Path("results"),
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes; 1 runs "
+                                         "in this process with a per-case slot bar.")] = 2,
+    force: Annotated[bool, typer.Option("--force", help="Rerun cases that are already stored "
+                                        "(default: skip them, so a rerun resumes).")] = False,
+) -> None:
+    """Run every case of a scenario and store the results (Parquet); print a summary."""
+    from uavsec_cli import cli, store
+    from uavsec_cli.runner import run_sweep
+
+    prepared = None
+    try:
+        scenario_obj, cases, text = prepared = _prepare(scenario, out)
+        case_fn = _case_fn_or_exit()
+        root = store.results_dir(out, scenario_obj.name)
+        with cli.exit_on_bad_input():  # the folder is in use by another run
+            rows = run_sweep(scenario_obj, cases, out, case_fn, workers=workers, force=force,
+                             progress=True, scenario_text=text, label=str(root))
+    except KeyboardInterrupt:
+        if prepared is None:
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        _interrupted(store.results_dir(out, prepared[0].name), prepared[1])
+    except typer.Exit:
+        raise
+    except Exception as exc:  # internal failure: traceback to the log, one line to stderr
+        root = store.results_dir(out, prepared[0].name) if prepared else out
+        log = _write_error_log(root, traceback.format_exc())
+        where = f"traceback in {log}" if log else "could not write the traceback log"
+        _fail_internal(f"internal failure: {type(exc).__name__}: {exc} ({where})")
+    print_table(summary_table(rows, title=scenario_obj.name))
+    line = status_counts([r["status"] for r in rows])
+    resumed = sum(bool(r.get("resumed")) for r in rows)
+    if resumed:
+        line += f" ({resumed} marked * were stored by an earlier run)"
+    cli.stdout_console().print(f"results in {root}", markup=False)
+    cli.stdout_console().print(line, markup=False)
+
+
+# --------------------------------------------------------------------------- show
+
+
+def _cases_table(frame, title: str) -> Table:
+    """A rich table of the stored ``cases`` rows, every column."""
+    table = Table(title=title)
+    for name in frame.columns:
+        _column(table, name, numeric=frame[name].dtype.kind in "fiub")
+    for record in frame.to_dict("records"):
+        cells = [status_text(v) if k == "status" else Text(format_cell(_plain(v)))
+                 for k, v in record.items()]
+        table.add_row(*cells)
+    return table
+
+
+def _in_run_order(frame, manifest: Mapping):
+    """The cases rows in the scenario's order (the manifest's), not by hash."""
+    order = {case_id: i for i, case_id in enumerate(manifest.get("cases", {}))}
+    rank = frame["case_id"].map(lambda cid: order.get(cid, len(order)))
+    return frame.assign(_rank=rank).sort_values(["_rank", "case_id"], kind="stable").drop(
+        columns="_rank").reset_index(drop=True)
+
+
+def _plain(value):
+    """numpy scalars to Python scalars, so they format like stored values."""
+    return value.item() if hasattr(value, "item") and getattr(value, "ndim", 1) == 0 else value
+
+
+def show(
+    results_dir: Annotated[Path, typer.Argument(metavar="RESULTS_DIR", show_default=False,
+                                                help="A results folder, OUT/<scenario name>.")],
+) -> None:
+    """Print the stored cases table of a results folder."""
+    from uavsec_cli import cli, store
+
+    if not results_dir.exists():
+        cli.fail_bad_input(f"{results_dir}: no such folder")
+    if not store.is_results_dir(results_dir):
+        cli.fail_bad_input(f"{results_dir}: not a uavsec results folder (no cases/ or manifest.json)")
+    manifest = store.read_manifest(results_dir) or {}
+    frame = _in_run_order(store.read_table(results_dir, "cases"), manifest)
+    print_table(_cases_table(frame, title=str(results_dir)))
+    line = status_counts(list(frame["status"]))
+    expected = manifest.get("n_cases")
+    if expected is not None and expected != len(frame):
+        line += f" (of {expected} in the scenario; run it again to complete)"
+    cli.stdout_console().print(line, markup=False)

@@ -1,0 +1,177 @@
+"""Constants of one case, derived once from its Scenario, and the horizon iterate.
+
+Everything here is SI; the subproblems apply the numerical scaling of SPEC §1
+(km, noise-normalised channels) themselves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.channel import ChannelParams, channel_rows, gram, noise_power_w, steering_rows
+from ..model.motion import MotionLimits
+from ..model.power import PropulsionParams, hover_power
+from ..scenario.schema import Scenario
+
+
+@dataclass(frozen=True)
+class CaseData:
+    """Geometry, limits and weights of one case in SI units."""
+
+    users: np.ndarray  # (K, 3) ground positions [m], z = 0
+    eve: np.ndarray  # (3,) [m]
+    start: np.ndarray  # q_A (3,) [m]
+    goal: np.ndarray  # q_B (3,) [m]
+    v_initial: np.ndarray  # velocity before slot 0 (3,) [m/s]
+    channel: ChannelParams
+    alpha_user: float
+    alpha_eve: float
+    sigma2: float  # user noise [W]
+    sigma_e2: float  # eavesdropper noise [W]
+    propulsion: PropulsionParams
+    motion: MotionLimits
+    p_max_w: float
+    p_tx_max_w: float
+    r_min: float
+    r_max: float
+    an_min_w: float
+    w_distance: float  # varpi_1
+    w_flight: float  # varpi_2
+    w_secrecy: float  # varpi_3
+    w_transmit: float  # varpi_4
+    distance_form: str
+    horizon_slots: int  # H = N_p + 1 slots per horizon (i' = i .. i + N_p)
+    inner_iterations: int  # tau
+    rank1_penalty: float  # delta
+    slack_penalty: float
+    goal_tolerance_m: float
+    max_slots: int
+
+    @property
+    def K(self) -> int:
+        return self.users.shape[0]
+
+    @property
+    def N(self) -> int:
+        return self.channel.antennas
+
+    @property
+    def flight_distance(self) -> float:
+        """D = |q_A - q_B| [m], floored at 1 m so start == goal stays finite."""
+        return max(float(np.linalg.norm(self.start - self.goal)), 1.0)
+
+    @property
+    def hover_power_w(self) -> float:
+        return hover_power(self.propulsion)
+
+    def user_rows(self, q) -> np.ndarray:
+        """h_k^H at UAV position(s) q (..., 3) -> (..., K, N)."""
+        q = np.asarray(q, dtype=float)
+        return channel_rows(q[..., None, :], self.users, self.alpha_user, self.channel)
+
+    def eve_row(self, q) -> np.ndarray:
+        """g_e^H at q (..., 3) -> (..., N)."""
+        return channel_rows(q, self.eve, self.alpha_eve, self.channel)
+
+    def user_steering(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        return steering_rows(q[..., None, :], self.users, self.channel)
+
+    def eve_steering(self, q) -> np.ndarray:
+        return steering_rows(q, self.eve, self.channel)
+
+
+def case_data(scenario: Scenario) -> CaseData:
+    """Derive the SI constants of a (sweep-applied) scenario."""
+    s = scenario
+    axis = np.asarray(s.uav.array_axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    return CaseData(
+        users=np.array([[u.position_m[0], u.position_m[1], 0.0] for u in s.users]),
+        eve=np.array([s.eavesdropper.position_m[0], s.eavesdropper.position_m[1], 0.0]),
+        start=np.asarray(s.uav.start_m, dtype=float),
+        goal=np.asarray(s.uav.goal_m, dtype=float),
+        v_initial=np.asarray(s.uav.initial_velocity_mps, dtype=float),
+        channel=ChannelParams(
+            antennas=s.uav.antennas,
+            spacing_wavelengths=s.uav.spacing_wavelengths,
+            array_axis=tuple(axis),
+            g0_db=s.channel.g0_db,
+        ),
+        alpha_user=s.channel.alpha_user,
+        alpha_eve=s.channel.alpha_eve,
+        sigma2=noise_power_w(s.channel.noise_dbm),
+        sigma_e2=noise_power_w(s.channel.eve_noise_dbm),
+        propulsion=PropulsionParams(
+            weight_n=s.uav.weight_n,
+            air_density=s.uav.air_density,
+            rotor_area_m2=s.uav.rotor_area_m2,
+            profile_drag=s.uav.profile_drag,
+        ),
+        motion=MotionLimits(
+            slot_s=s.limits.slot_s,
+            v_max_mps=s.limits.v_max_mps,
+            u_max_mps=s.limits.u_max_mps,
+            a_max_mps2=s.limits.a_max_mps2,
+            z_min_m=s.limits.z_min_m,
+            z_max_m=s.limits.z_max_m,
+        ),
+        p_max_w=s.limits.p_max_w,
+        p_tx_max_w=s.limits.p_tx_max_w,
+        r_min=s.limits.r_min_bps_hz,
+        r_max=s.limits.r_max_bps_hz,
+        an_min_w=s.limits.an_power_min_w,
+        w_distance=s.weights.distance,
+        w_flight=s.weights.flight_power,
+        w_secrecy=s.weights.secrecy,
+        w_transmit=s.weights.transmit_power,
+        distance_form=s.weights.distance_form,
+        horizon_slots=s.mpc.horizon + 1,
+        inner_iterations=s.mpc.inner_iterations,
+        rank1_penalty=s.mpc.rank1_penalty,
+        slack_penalty=s.mpc.slack_penalty,
+        goal_tolerance_m=s.mpc.goal_tolerance_m,
+        max_slots=s.mpc.max_slots,
+    )
+
+
+@dataclass
+class Iterate:
+    """One point of the alternating optimisation over a horizon of H slots.
+
+    q[j] is the position at the start of horizon slot j (q[0] is measured);
+    v[j] the velocity applied in slot j; W[j, k] and M[j] the lifted beam and
+    AN matrices transmitted in slot j.
+    """
+
+    q: np.ndarray  # (H + 1, 3) [m]
+    v: np.ndarray  # (H, 3) [m/s]
+    W: np.ndarray  # (H, K, N, N) complex [W]
+    M: np.ndarray  # (H, N, N) complex [W]
+
+    def copy(self) -> "Iterate":
+        return Iterate(self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy())
+
+
+def principal(X: np.ndarray) -> tuple[np.ndarray, float]:
+    """Principal eigenvector u_1 (unit norm) and eigenvalue lambda_1 of Hermitian X (..., N, N)."""
+    vals, vecs = np.linalg.eigh(X)
+    return vecs[..., :, -1], np.maximum(vals[..., -1], 0.0)
+
+
+def rank_one_vector(X: np.ndarray) -> np.ndarray:
+    """w = sqrt(lambda_1) u_1: the vector actually transmitted for a lifted X (SPEC §7)."""
+    u, lam = principal(X)
+    return np.sqrt(lam)[..., None] * u
+
+
+def rank1_gap(X: np.ndarray) -> np.ndarray:
+    """1 - lambda_1 / Tr X (0 for a rank-one or zero matrix)."""
+    _, lam = principal(X)
+    tr = np.real(np.trace(X, axis1=-2, axis2=-1))
+    return np.where(tr > 1e-15, 1.0 - lam / np.maximum(tr, 1e-300), 0.0)
+
+
+__all__ = ["CaseData", "case_data", "Iterate", "principal", "rank_one_vector", "rank1_gap", "gram"]

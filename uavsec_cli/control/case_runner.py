@@ -1,0 +1,45 @@
+"""One case, end to end: plan and fly with its method, then make its records."""
+
+from __future__ import annotations
+
+import time
+import traceback
+from typing import Callable
+
+import numpy as np
+
+from ..records import CaseResult
+from ..scenario.schema import Case
+from .alternating import subproblems_for
+from .case_data import case_data
+from .disturbance import true_disturbance
+from .flight import fly_mpc
+from .metrics import case_row, slot_rows
+
+
+def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> CaseResult:
+    """Run one case; a failure mid-flight is recorded (status "failed"), never raised."""
+    t0 = time.perf_counter()
+    data = case_data(case.scenario)
+    d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, data.max_slots, case.seed)
+    swept = dict(case.swept)
+    flown, final_q, log = [], data.start.copy(), ""
+    try:
+        problems = subproblems_for(data, data.horizon_slots, reuse=case.scenario.solver.reuse)
+        if case.method == "online_mpc":
+            flown, final_q = fly_mpc(data, d, problems, on_slot)
+        else:
+            raise NotImplementedError(f"method {case.method!r} is not implemented yet")
+    except Exception:  # recorded, so that a sweep never dies on one case
+        log = traceback.format_exc()
+    slots, users, iterations = [], [], []
+    for i, s in enumerate(flown):
+        row, urows = slot_rows(case.case_id, i, s, data)
+        slots.append(row)
+        users.extend(urows)
+        iterations.extend(dict(case_id=case.case_id, slot=i, **r) for r in s.iterations)
+        if s.failures:
+            log += f"slot {i}: solver failures: {'; '.join(s.failures)}\n"
+    crow = case_row(case.case_id, case.method, case.seed, swept, slots, final_q, data,
+                    time.perf_counter() - t0, failed=bool(log) and not flown or "Traceback" in log)
+    return CaseResult(case=crow, slots=slots, users=users, iterations=iterations, log=log)

@@ -1,0 +1,85 @@
+"""Flying a case: the online receding horizon (Algorithm 1) and open-loop replay."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .alternating import Subproblems, alternate
+from .case_data import CaseData, Iterate, rank1_gap, rank_one_vector
+from .initial import initial_iterate, shifted
+
+
+@dataclass
+class FlownSlot:
+    """What happened in one slot: the state, what was applied, and its cost."""
+
+    q: np.ndarray  # q(i), slot-start position [m]
+    v: np.ndarray  # applied velocity [m/s]
+    d: np.ndarray  # disturbance d(i) [m]
+    w: np.ndarray  # (K, N) transmitted beams
+    m: np.ndarray  # (N,) transmitted AN
+    gaps: np.ndarray  # (K,) rank-one gaps of W_k(i)
+    step_wall_s: float = 0.0
+    solver_s: float = 0.0
+    inner_iterations: int = 0
+    iterations: list[dict] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+
+
+def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """v, w_k, m and the rank gaps of horizon slot j of an iterate (SPEC §7, "What is transmitted")."""
+    return it.v[j].copy(), rank_one_vector(it.W[j]), rank_one_vector(it.M[j]), rank1_gap(it.W[j])
+
+
+def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
+            on_slot: Callable[[int, int], None] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
+    """Algorithm 1: re-plan every slot from the measured position, apply the first slot.
+
+    ``disturbance`` (max_slots, 3) is what actually moves the UAV. Returns the
+    flown slots and the final position.
+    """
+    q = data.start.copy()
+    v_prev = data.v_initial.copy()
+    plan: Iterate | None = None
+    flown: list[FlownSlot] = []
+    for i in range(data.max_slots):
+        if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:  # eps of Algorithm 1
+            break
+        t0 = time.perf_counter()
+        warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
+        out = alternate(warm, data, problems, v_prev, data.inner_iterations)
+        plan = out.iterate
+        v, w, m, gaps = applied(plan)
+        flown.append(FlownSlot(q=q.copy(), v=v, d=disturbance[i].copy(), w=w, m=m, gaps=gaps,
+                               step_wall_s=time.perf_counter() - t0, solver_s=out.solver_s,
+                               inner_iterations=data.inner_iterations, iterations=out.records,
+                               failures=out.failures))
+        q = q + v * data.motion.slot_s + disturbance[i]
+        v_prev = v
+        if on_slot is not None:
+            on_slot(i + 1, data.max_slots)
+    return flown, q
+
+
+def fly_open_loop(plan: list[FlownSlot], data: CaseData, disturbance: np.ndarray,
+                  on_slot: Callable[[int, int], None] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
+    """Fly a precomputed plan (velocities and transmit vectors) under the true disturbance.
+
+    The plan's positions are replaced by the actually reached ones; planning
+    time and iteration records stay with the slots they were computed for.
+    """
+    q = data.start.copy()
+    flown = []
+    for i, s in enumerate(plan):
+        flown.append(FlownSlot(q=q.copy(), v=s.v, d=disturbance[i].copy(), w=s.w, m=s.m, gaps=s.gaps,
+                               step_wall_s=s.step_wall_s, solver_s=s.solver_s,
+                               inner_iterations=s.inner_iterations, iterations=s.iterations,
+                               failures=s.failures))
+        q = q + s.v * data.motion.slot_s + disturbance[i]
+        if on_slot is not None:
+            on_slot(i + 1, len(plan))
+    return flown, q

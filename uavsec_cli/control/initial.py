@@ -1,0 +1,65 @@
+"""The initial guess and the warm start of Algorithm 1 (SPEC §8)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.motion import propagate
+from ..model.power import cruise_speed
+from .case_data import CaseData, Iterate
+
+AN_SHARE = 0.05  # initial AN power, as a share of the transmit budget, when no floor is set
+BEAM_SHARE = 0.5  # initial beams use half of what the budget leaves after AN
+
+
+def straight_line_velocities(q0, data: CaseData, slots: int) -> np.ndarray:
+    """Fly straight towards q_B at the max-range cruise speed, stopping at q_B."""
+    speed = min(cruise_speed(data.propulsion), data.motion.v_max_mps)
+    v = np.zeros((slots, 3))
+    q = np.asarray(q0, dtype=float).copy()
+    for j in range(slots):
+        r = data.goal - q
+        dist = np.linalg.norm(r)
+        if dist > 1e-9:
+            step = r / dist * min(speed, dist / data.motion.slot_s)
+            step[2] = np.clip(step[2], -data.motion.u_max_mps, data.motion.u_max_mps)
+            v[j] = step
+        q = q + v[j] * data.motion.slot_s
+    return v
+
+
+def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.ndarray]:
+    """Equal-power maximum-ratio beams and AN aimed at the eavesdropper, lifted.
+
+    q (H, 3) slot-start positions -> W (H, K, N, N), M (H, N, N).
+    """
+    rows = data.user_rows(q)  # (H, K, N)
+    w = np.conj(rows) / np.linalg.norm(rows, axis=-1, keepdims=True)
+    p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
+    w = np.sqrt(p_beam) * w
+    g = data.eve_row(q)  # (H, N)
+    m = np.sqrt(an_power) * np.conj(g) / np.linalg.norm(g, axis=-1, keepdims=True)
+    W = np.einsum("jka,jkb->jkab", w, np.conj(w))
+    M = np.einsum("ja,jb->jab", m, np.conj(m))
+    return W, M
+
+
+def initial_iterate(q0, data: CaseData, slots: int | None = None) -> Iterate:
+    """Straight line at cruise speed, maximum-ratio beams, AN toward the eavesdropper."""
+    H = slots or data.horizon_slots
+    v = straight_line_velocities(q0, data, H)
+    q = propagate(q0, v, data.motion.slot_s)
+    an = max(data.an_min_w, AN_SHARE * data.p_tx_max_w)
+    W, M = max_ratio_beams(q[:H], data, an)
+    return Iterate(q=q, v=v, W=W, M=M)
+
+
+def shifted(prev: Iterate, q0, data: CaseData) -> Iterate:
+    """Warm start: the previous horizon shifted by one slot, the last slot repeated.
+
+    Positions are re-propagated from the measured q0, so a disturbance is seen.
+    """
+    v = np.vstack([prev.v[1:], prev.v[-1:]])
+    W = np.concatenate([prev.W[1:], prev.W[-1:]])
+    M = np.concatenate([prev.M[1:], prev.M[-1:]])
+    return Iterate(q=propagate(q0, v, data.motion.slot_s), v=v, W=W, M=M)

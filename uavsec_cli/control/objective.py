@@ -1,0 +1,70 @@
+"""The horizon objective under the exact model (SPEC §6–7).
+
+J   = sum_j  w1 l(q_{j+1}) + w2 P(v_j)/P_hover + w4 P_tx,j/P_tx,max - w3 sum_k [R_k - C_e,k]^+
+Phi = J° + slack_penalty * (rate-constraint violation) + delta * sum (Tr X - lambda_max X),
+J° being J with R_k - C_e,k in place of its positive part.
+
+The distance term of slot j is taken at q_{j+1}, the position that slot's
+velocity leads to: q_j = q(i) is measured and fixed, so l(q(i)) cannot be
+influenced (README, "Choices").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.power import propulsion_power
+from ..model.rates import rates_matrices
+from .case_data import CaseData, Iterate
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    objective: float  # J, with [R - C]^+
+    violation: float  # summed rate-constraint violation [bps/Hz]
+    penalized: float  # Phi
+    rates: np.ndarray  # (H, K) R_k
+    eve_rates: np.ndarray  # (H, K) C_e,k
+
+
+def distance_term(q, data: CaseData) -> np.ndarray:
+    """l(q): |q - q_B|/D ("linear") or |q - q_B|^2/D^2 ("squared", eq. 19)."""
+    d = np.linalg.norm(np.asarray(q) - data.goal, axis=-1) / data.flight_distance
+    return d if data.distance_form == "linear" else d**2
+
+
+def rate_violation(R, C, data: CaseData) -> np.ndarray:
+    """Per-user violation of R_k >= R_min and C_e,k <= R_max, summed over the two."""
+    return np.maximum(0.0, data.r_min - R) + np.maximum(0.0, C - data.r_max)
+
+
+def rank_penalty_terms(X: np.ndarray) -> np.ndarray:
+    """Tr X - lambda_max(X) >= 0 for each Hermitian matrix in X (..., N, N)."""
+    vals = np.linalg.eigvalsh(X)
+    return np.sum(vals, axis=-1) - vals[..., -1]
+
+
+def evaluate(it: Iterate, data: CaseData) -> Evaluation:
+    """J, the violation and Phi of a horizon iterate, under the exact model."""
+    H = it.v.shape[0]
+    R = np.empty((H, data.K))
+    C = np.empty((H, data.K))
+    for j in range(H):
+        R[j], C[j], _ = rates_matrices(
+            data.user_rows(it.q[j]), data.eve_row(it.q[j]), it.W[j], it.M[j],
+            data.sigma2, data.sigma_e2,
+        )
+    p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
+    common = (
+        data.w_distance * distance_term(it.q[1:], data)
+        + data.w_flight * propulsion_power(it.v, data.propulsion) / data.hover_power_w
+        + data.w_transmit * p_tx / data.p_tx_max_w
+    )
+    objective = float(np.sum(common) - data.w_secrecy * np.sum(np.maximum(0.0, R - C)))
+    j_signed = float(np.sum(common) - data.w_secrecy * np.sum(R - C))
+    violation = float(np.sum(rate_violation(R, C, data)))
+    rank = float(np.sum(rank_penalty_terms(it.W)) + np.sum(rank_penalty_terms(it.M)))
+    penalized = j_signed + data.slack_penalty * violation + data.rank1_penalty * rank
+    return Evaluation(objective, violation, penalized, R, C)

@@ -1,0 +1,44 @@
+"""Achievable, eavesdropper and secrecy rates, eq. 12–18 (SPEC §5).
+
+Two entry points: transmit vectors (what is sent) and lifted matrices
+W_k, M (the SDP iterates); with W_k = w_k w_k^H they agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def received_power(rows, X) -> np.ndarray:
+    """h^H X h for rows h^H (..., N) and Hermitian X (..., N, N): Tr(H X)."""
+    rows = np.asarray(rows)
+    return np.real(np.einsum("...i,...ij,...j->...", rows, X, np.conj(rows)))
+
+
+def rates_matrices(user_rows, eve_row, W, M, sigma2: float, sigma_e2: float):
+    """Rates from lifted matrices.
+
+    user_rows (K, N): h_k^H;  eve_row (N,): g_e^H;  W (K, N, N);  M (N, N).
+    Returns (R_k, C_e,k, R^s_k), each (K,) [bps/Hz].
+    """
+    user_rows = np.asarray(user_rows)
+    W = np.asarray(W)
+    # P[k, r] = Tr(H_k W_r)
+    P = np.real(np.einsum("ki,rij,kj->kr", user_rows, W, np.conj(user_rows)))
+    an_user = received_power(user_rows, M[None])  # (K,)
+    signal = np.diag(P)
+    interference = P.sum(axis=1) - signal + an_user + sigma2
+    R = np.log2(1.0 + signal / interference)
+    eve_sig = received_power(eve_row[None], W)  # (K,)
+    eve_an = float(received_power(eve_row, M))
+    C = np.log2(1.0 + eve_sig / (eve_an + sigma_e2))
+    return R, C, np.maximum(0.0, R - C)
+
+
+def rates_vectors(user_rows, eve_row, w, m, sigma2: float, sigma_e2: float):
+    """Rates from transmit vectors: w (K, N) user-major beams, m (N,) AN vector."""
+    w = np.asarray(w)
+    m = np.asarray(m)
+    W = np.einsum("ki,kj->kij", w, np.conj(w))
+    M = np.outer(m, np.conj(m))
+    return rates_matrices(user_rows, eve_row, W, M, sigma2, sigma_e2)

@@ -1,0 +1,53 @@
+"""What one finished case hands to the store (SPEC §10).
+
+The controller fills a :class:`CaseResult`; the store writes it. Neither knows
+the other: this module is the contract between them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+# Column order of each table, as SPEC §10 names them. Swept keys are extra
+# columns of ``cases`` (named by the dotted key, e.g. "mpc.horizon").
+CASES_COLUMNS = (
+    "case_id", "method", "seed", "status", "n_slots", "reached_goal",
+    "final_distance_m", "mean_secrecy_bps_hz", "mean_total_power_w",
+    "mean_transmit_power_w", "energy_j", "wall_s", "solver_s",
+)
+SLOTS_COLUMNS = (
+    "case_id", "slot", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
+    "dx_m", "dy_m", "dz_m", "dist_to_goal_m", "p_fly_w", "p_tx_w", "p_an_w",
+    "p_total_w", "secrecy_sum_bps_hz", "feasible", "max_violation",
+    "inner_iterations", "step_wall_s", "solver_s", "w_re", "w_im", "m_re", "m_im",
+)
+USERS_COLUMNS = (
+    "case_id", "slot", "user", "rate_bps_hz", "eve_rate_bps_hz",
+    "secrecy_bps_hz", "rank1_gap",
+)
+ITERATIONS_COLUMNS = (
+    "case_id", "slot", "iteration", "stage", "objective", "violation",
+    "penalized_objective", "solver_s", "status",
+)
+TABLES = {
+    "cases": CASES_COLUMNS,
+    "slots": SLOTS_COLUMNS,
+    "users": USERS_COLUMNS,
+    "iterations": ITERATIONS_COLUMNS,
+}
+
+# Case status values.
+STATUS_OK = "ok"  # every slot feasible
+STATUS_INFEASIBLE = "infeasible"  # ran to the end, some slot violated a rate constraint
+STATUS_FAILED = "failed"  # could not continue (solver failure, internal error)
+
+
+@dataclass
+class CaseResult:
+    """Rows of the four tables for one case, plus a free-text log."""
+
+    case: dict  # one row of ``cases`` (swept keys included)
+    slots: list[dict] = field(default_factory=list)
+    users: list[dict] = field(default_factory=list)
+    iterations: list[dict] = field(default_factory=list)
+    log: str = ""  # e.g. a traceback when status == "failed"

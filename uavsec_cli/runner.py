@@ -1,0 +1,370 @@
+"""Run a scenario's cases, in a process pool, into the result store (SPEC §10, §12).
+
+The runner knows nothing about the physics: it takes the case function
+(``uavsec_cli.control.case_runner.run_case`` in production, a test double in
+the tests) as an argument. Workers only compute; the parent process alone
+writes files, one case at a time as results arrive, so stored data never
+depend on the worker count, the completion order or process ids.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import closing, contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from uavsec_cli import store
+from uavsec_cli.records import CaseResult
+from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
+
+CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
+SUMMARY_COLUMNS = (
+    "case_id", "method", "seed", "status", "n_slots", "reached_goal", "final_distance_m",
+    "mean_secrecy_bps_hz", "mean_transmit_power_w", "wall_s",
+)
+
+
+@dataclass
+class CaseOutcome:
+    """What a worker hands back for one case: Arrow tables ready to store, and the log."""
+
+    case_id: str
+    status: str
+    tables: dict[str, pa.Table]
+    log: str
+
+
+# --------------------------------------------------------------------------- one case
+
+
+def _case_row(row: Mapping, case, wall_s: float) -> dict:
+    """The ``cases`` row of a result, with identity, swept keys and wall time filled in."""
+    row = dict(row)
+    if row.get("case_id", case.case_id) != case.case_id:
+        raise ValueError(f"case_fn returned case_id {row['case_id']!r} for case {case.case_id!r}")
+    row.setdefault("case_id", case.case_id)
+    row.setdefault("method", case.method)
+    row.setdefault("seed", case.seed)
+    row.setdefault("wall_s", wall_s)
+    for key, value in case.swept:
+        row.setdefault(key, value)
+    return row
+
+
+def _failure_log(case, tb: str) -> str:
+    """Log text of a case whose case function raised."""
+    swept = ", ".join(f"{k}={v!r}" for k, v in case.swept)
+    head = f"case {case.case_id} failed (method={case.method}, seed={case.seed}"
+    return f"{head}{', ' + swept if swept else ''})\n\n{tb}"
+
+
+def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
+                 on_slot: Callable[[int, int], None] | None = None) -> CaseOutcome:
+    """Run one case and convert its rows to Arrow tables.
+
+    Any exception from ``case_fn`` (or from rows that break the schema) makes
+    the case ``failed``, with the traceback as its log. ``KeyboardInterrupt``
+    is not caught: it stops the sweep.
+    """
+    start = time.perf_counter()
+    try:
+        result = case_fn(case, on_slot=on_slot) if on_slot is not None else case_fn(case)
+        row = _case_row(result.case, case, time.perf_counter() - start)
+        full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
+        tables, log = store.case_tables(full, swept), result.log
+    except Exception:
+        row = store.failed_case_row(case.case_id, case.method, case.seed, dict(case.swept),
+                                    time.perf_counter() - start)
+        tables, log = store.case_tables(CaseResult(row), swept), _failure_log(case, traceback.format_exc())
+    status = tables["cases"].column("status")[0].as_py()
+    return CaseOutcome(case.case_id, status, tables, log)
+
+
+# --------------------------------------------------------------------------- execution
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: Ctrl-C is the parent's business; it stops the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while workers are spawned, so they inherit SIG_IGN from birth."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_pool(pool: ProcessPoolExecutor, futures: Sequence[Future]) -> None:
+    """Cancel pending cases and terminate the workers still computing."""
+    for fut in futures:
+        fut.cancel()
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)
+
+
+def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter) -> Iterator[CaseOutcome]:
+    """Run cases one after another in this process, with a per-case slot bar."""
+    for case in cases:
+        reporter.case_started(case)
+        yield execute_case(case_fn, case, swept, on_slot=reporter.on_slot)
+
+
+def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int) -> Iterator[CaseOutcome]:
+    """Run cases in a process pool; yield outcomes as they complete."""
+    context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
+    futures: list[Future] = []
+    try:
+        with _sigint_ignored():
+            futures = [pool.submit(execute_case, case_fn, case, swept) for case in cases]
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=futures.index):
+                yield fut.result()
+    except BaseException:
+        _stop_pool(pool, futures)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class _NoProgress:
+    """Progress reporter that shows nothing."""
+
+    on_slot = None
+
+    def case_started(self, case) -> None:
+        """Nothing to show."""
+
+    def case_done(self, outcome: CaseOutcome) -> None:
+        """Nothing to show."""
+
+
+class _RichProgress:
+    """Progress bars on stderr: finished cases with ETA, and, inline, the slots of the current case."""
+
+    def __init__(self, progress, n_cases: int, n_skipped: int, inline: bool):
+        self.progress = progress
+        label = f"cases ({n_skipped} already done)" if n_skipped else "cases"
+        self.cases_task = progress.add_task(label, total=n_cases)
+        self.slot_task = progress.add_task("slots", total=None, visible=False) if inline else None
+
+    def case_started(self, case) -> None:
+        """Reset the slot bar for a new case."""
+        if self.slot_task is not None:
+            self.progress.reset(self.slot_task, total=None, visible=True,
+                                description=f"  {case.method} {case.case_id}")
+
+    def on_slot(self, slot_index: int, max_slots: int) -> None:
+        """Called by the case function after each slot."""
+        self.progress.update(self.slot_task, total=max_slots, completed=slot_index + 1)
+
+    def case_done(self, outcome: CaseOutcome) -> None:
+        """Advance the cases bar."""
+        self.progress.advance(self.cases_task)
+
+
+@contextmanager
+def _reporter(enabled: bool, n_cases: int, n_skipped: int, inline: bool):
+    """A progress reporter: rich bars on stderr if enabled, else a silent one."""
+    if not enabled or n_cases == 0:
+        yield _NoProgress()
+        return
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True)) as progress:
+        yield _RichProgress(progress, n_cases, n_skipped, inline)
+
+
+# --------------------------------------------------------------------------- sweep
+
+
+def _resolved_text(scenario) -> str:
+    """The resolved TOML text of a scenario (the loader's serializer)."""
+    from uavsec_cli.scenario.loader import scenario_to_toml
+
+    return scenario_to_toml(scenario)
+
+
+def _check_unique(cases: Sequence) -> None:
+    """Case ids must be unique: each names its files."""
+    seen: set[str] = set()
+    for case in cases:
+        if case.case_id in seen:
+            raise ValueError(f"duplicate case_id {case.case_id!r} in the case list")
+        seen.add(case.case_id)
+
+
+def _split_done(root: Path, cases: Sequence, schema: pa.Schema, force: bool):
+    """Split cases into (to run, already complete); a stale-schema case is rerun."""
+    if force:
+        return list(cases), []
+    complete = store.completed_case_ids(root)
+    done = [c for c in cases if c.case_id in complete
+            and store.stored_schema_matches(root, c.case_id, schema)]
+    done_ids = {c.case_id for c in done}
+    return [c for c in cases if c.case_id not in done_ids], done
+
+
+def _remove_stale(root: Path, cases: Sequence) -> list[str]:
+    """Delete complete cases that the scenario no longer has; return their ids."""
+    stale = sorted(store.completed_case_ids(root) - {c.case_id for c in cases})
+    for case_id in stale:
+        store.remove_case(root, case_id)
+    return stale
+
+
+def _new_manifest(scenario, cases, done, workers, force, stale, root) -> dict:
+    """The manifest at the start of a run: every case pending or already stored."""
+    statuses = store.stored_statuses(root, [c.case_id for c in done])
+    entries = {
+        c.case_id: {"method": c.method, "seed": c.seed, "swept": dict(c.swept),
+                    "status": statuses.get(c.case_id, "pending"), "resumed": c.case_id in statuses}
+        for c in cases
+    }
+    return {
+        "scenario": scenario.name, "figure": scenario.figure,
+        "versions": store.package_versions(), "git_commit": store.git_commit(),
+        "started_at": store.now_iso(), "ended_at": None, "state": "running",
+        "workers": workers, "force": force, "n_cases": len(cases),
+        "removed_stale_cases": stale, "cases": entries,
+    }
+
+
+def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int = 2,
+              force: bool = False, progress: bool = True, *, scenario_text: str | None = None,
+              label: str | None = None) -> list[dict]:
+    """Run every incomplete case of a scenario and store the results.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The resolved scenario; its ``name`` names the folder ``<out_dir>/<name>``.
+    cases : sequence of Case
+        ``expand_cases(scenario)``; the summary follows this order.
+    out_dir : path
+        Parent of the results folder.
+    case_fn : callable
+        ``case_fn(case, on_slot=None) -> CaseResult``; must pickle when ``workers > 1``.
+    workers : int
+        Process count; 1 runs inline in this process (with a per-case slot bar).
+    force : bool
+        Rerun and rewrite cases that are already complete.
+    progress : bool
+        Show progress bars on stderr.
+    scenario_text : str, optional
+        The resolved TOML to store as ``scenario.toml``; default: the loader's
+        ``scenario_to_toml(scenario)``.
+    label : str, optional
+        How the folder is named in error messages (default ``<out_dir>/<name>``).
+
+    Returns
+    -------
+    list of dict
+        One summary row per case (see :func:`sweep_summary`).
+
+    Raises
+    ------
+    ResultsInUseError
+        Another run holds the folder's lock.
+    KeyboardInterrupt
+        On Ctrl-C, after stopping the workers; finished cases are kept and no
+        partial file is left, so a rerun resumes.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    _check_unique(cases)
+    root = store.results_dir(out_dir, scenario.name)
+    with store.locked(root, label or str(root)):
+        store.init_results_dir(root)
+        store.clean_partial(root)
+        swept = store.sweep_fields(scenario)
+        stale = _remove_stale(root, cases)
+        store.write_scenario_text(root, scenario_text if scenario_text is not None
+                                  else _resolved_text(scenario))
+        todo, done = _split_done(root, cases, store.table_schema("cases", swept), force)
+        manifest = _new_manifest(scenario, cases, done, workers, force, stale, root)
+        store.write_manifest(root, manifest)
+        try:
+            _run_and_store(root, case_fn, todo, swept, workers, progress, len(done), manifest)
+            manifest["state"] = "finished"
+        except KeyboardInterrupt:
+            manifest["state"] = "interrupted"
+            raise
+        except BaseException:
+            manifest["state"] = "error"
+            raise
+        finally:
+            store.clean_partial(root)
+            manifest["ended_at"] = store.now_iso()
+            store.write_manifest(root, manifest)
+    return sweep_summary(root, cases, ran={c.case_id for c in todo})
+
+
+def _run_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest) -> None:
+    """Compute the cases to run and store each one as soon as it arrives."""
+    workers = min(workers, len(todo)) or 1
+    with _reporter(progress, len(todo), n_done, inline=workers == 1) as reporter:
+        if workers == 1:
+            outcomes = _run_inline(case_fn, todo, swept, reporter)
+        else:
+            outcomes = _run_pool(case_fn, todo, swept, workers)
+        with closing(outcomes):
+            for outcome in outcomes:
+                store.write_case(root, outcome.tables, outcome.log)
+                manifest["cases"][outcome.case_id]["status"] = outcome.status
+                store.write_manifest(root, manifest)
+                reporter.case_done(outcome)
+
+
+def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[dict]:
+    """One dict per complete case, in ``cases`` order, for the CLI's summary table.
+
+    Keys: those of :data:`SUMMARY_COLUMNS`, ``swept`` (a dict of the swept
+    values) and ``resumed`` (True if the case was stored by an earlier run).
+    """
+    rows = []
+    for case in cases:
+        path = store.case_path(Path(root), "cases", case.case_id)
+        if not path.is_file():
+            continue
+        stored = pq.read_table(path).to_pylist()[0]
+        row = {name: stored.get(name) for name in SUMMARY_COLUMNS}
+        row["swept"] = {key: stored.get(key) for key, _ in case.swept}
+        row["resumed"] = case.case_id not in ran
+        rows.append(row)
+    return rows
+
+
+__all__ = ["CaseOutcome", "ResultsInUseError", "execute_case", "run_sweep", "sweep_summary",
+           "SUMMARY_COLUMNS"]

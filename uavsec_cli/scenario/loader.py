@@ -1,0 +1,634 @@
+"""Load, validate, expand and write scenario files (SPEC §9).
+
+- :func:`load_scenario` reads a TOML file into a validated :class:`Scenario`.
+- :func:`parse_scenario` does the same for an already parsed TOML mapping.
+- :func:`expand_cases` turns a scenario into its cases
+  (sweep points × methods × seeds), each with a stable :func:`case_id`.
+- :func:`scenario_to_dict` / :func:`scenario_to_toml` give the fully resolved
+  form, every key written out, which loads back to an equal scenario.
+
+Every problem raises :class:`~uavsec_cli.errors.ScenarioError` with the file,
+the dotted key and the reason; nothing here prints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import re
+import tomllib
+import typing
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .schema import (
+    BCD,
+    DEFAULT_USERS,
+    DISTANCE_FORMS,
+    DISTURBANCE_MODELS,
+    FORECASTS,
+    METHODS,
+    MPC,
+    SOLVER_METHODS,
+    UAV,
+    Case,
+    Channel,
+    Disturbance,
+    Eavesdropper,
+    Limits,
+    Scenario,
+    Solver,
+    User,
+    Weights,
+)
+
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")  # SPEC §11
+
+# The tables of plain values, by TOML name.
+_TABLES: dict[str, type] = {
+    "uav": UAV,
+    "limits": Limits,
+    "channel": Channel,
+    "eavesdropper": Eavesdropper,
+    "weights": Weights,
+    "mpc": MPC,
+    "bcd": BCD,
+    "solver": Solver,
+    "disturbance": Disturbance,
+}
+_SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(Scenario))
+
+# "table.field" -> its annotated type (float, int, bool, str or a vector).
+_FIELD_TYPES: dict[str, object] = {
+    f"{table}.{name}": hint
+    for table, cls in _TABLES.items()
+    for name, hint in typing.get_type_hints(cls).items()
+}
+USERS_COUNT = "users.count"  # the special sweep key: the first K users
+SWEEPABLE = (*_FIELD_TYPES, USERS_COUNT)
+# Bookkeeping, not physics: neither swept nor part of a case id.
+_BOOKKEEPING_KEYS = ("name", "figure", "methods", "seeds", "sweep")
+
+# Range of each number: (operator, bound).
+_BOUNDS: dict[str, tuple[str, float]] = {
+    "uav.antennas": (">=", 1),
+    "uav.spacing_wavelengths": (">", 0),
+    "uav.weight_n": (">", 0),
+    "uav.air_density": (">", 0),
+    "uav.rotor_area_m2": (">", 0),
+    "uav.profile_drag": (">=", 0),
+    "limits.slot_s": (">", 0),
+    "limits.v_max_mps": (">", 0),
+    "limits.u_max_mps": (">", 0),
+    "limits.a_max_mps2": (">", 0),
+    "limits.z_min_m": (">=", 0),
+    "limits.p_max_w": (">", 0),
+    "limits.p_tx_max_w": (">", 0),
+    "limits.r_min_bps_hz": (">=", 0),
+    "limits.r_max_bps_hz": (">=", 0),
+    "limits.an_power_min_w": (">=", 0),
+    "channel.alpha_user": (">", 0),
+    "channel.alpha_eve": (">", 0),
+    "weights.distance": (">=", 0),
+    "weights.flight_power": (">=", 0),
+    "weights.secrecy": (">=", 0),
+    "weights.transmit_power": (">=", 0),
+    "mpc.horizon": (">=", 1),
+    "mpc.inner_iterations": (">=", 1),
+    "mpc.goal_tolerance_m": (">", 0),
+    "mpc.max_slots": (">=", 1),
+    "mpc.rank1_penalty": (">=", 0),
+    "mpc.slack_penalty": (">=", 0),
+    "bcd.slots": (">=", 1),
+    "disturbance.std_m": (">=", 0),
+}
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "weights.distance_form": DISTANCE_FORMS,
+    "disturbance.model": DISTURBANCE_MODELS,
+    "disturbance.forecast": FORECASTS,
+    "solver.method": SOLVER_METHODS,
+}
+_SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+# --------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path
+        The TOML file; it is named as given in every error message.
+
+    Returns
+    -------
+    Scenario
+        Fully resolved: every key not in the file takes its default.
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing, unreadable, not TOML, or any key is invalid.
+    """
+    source = str(path)
+    return parse_scenario(_read_toml(Path(path), source), source)
+
+
+def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Scenario:
+    """Validate a parsed TOML mapping into a :class:`Scenario`.
+
+    ``source`` names the origin in error messages. Cross-field checks (the
+    altitude band, the AN floor against the transmit budget, ...) run on
+    every sweep point, since those are what the cases fly.
+    """
+    with _in_file(source):
+        _reject_unknown(data, _SCENARIO_KEYS, "")
+        base = Scenario(
+            name=_parse_name(data.get("name", Scenario.name)),
+            figure=_parse_figure(data.get("figure")),
+            methods=_parse_methods(data.get("methods", list(Scenario.methods))),
+            seeds=_parse_seeds(data.get("seeds", list(Scenario.seeds))),
+            users=_parse_users(data.get("users")),
+            **{name: _parse_table(name, cls, data.get(name, {})) for name, cls in _TABLES.items()},
+        )
+        scenario = dataclasses.replace(base, sweep=_parse_sweep(data.get("sweep", {}), base))
+        for point in _sweep_points(scenario):
+            _check_point(_apply_point(scenario, point), point)
+    return scenario
+
+
+def expand_cases(scenario: Scenario) -> list[Case]:
+    """All cases of a scenario: sweep points × methods × seeds.
+
+    The order is deterministic: sweep points in the cartesian order of the
+    sweep keys as written in the file (the last key varies fastest), then
+    methods, then seeds, each in their listed order.
+    """
+    cases = []
+    for point in _sweep_points(scenario):
+        resolved = _apply_point(scenario, point)
+        for method in scenario.methods:
+            for seed in scenario.seeds:
+                cid = case_id(resolved, method, seed)
+                cases.append(Case(cid, resolved, method, seed, swept=point))
+    return cases
+
+
+def case_id(scenario: Scenario, method: str, seed: int) -> str:
+    """A short stable hash of one case: 12 hex characters of sha256.
+
+    It covers the resolved physical parameters (everything except ``name``,
+    ``figure``, ``methods``, ``seeds`` and ``sweep``) plus the method and the
+    seed, so renaming a scenario or reordering its methods keeps the ids.
+    Give it a scenario with the sweep point applied (``sweep == ()``), as
+    in :attr:`Case.scenario`.
+    """
+    physics = scenario_to_dict(scenario)
+    for key in _BOOKKEEPING_KEYS:
+        physics.pop(key, None)
+    payload = {"method": method, "seed": seed, "scenario": physics}
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _sweep_points(scenario: Scenario) -> Iterator[tuple[tuple[str, object], ...]]:
+    """The sweep points, each a tuple of (dotted key, value) in file order.
+
+    Without a sweep there is exactly one point, the empty tuple.
+    """
+    keys = [key for key, _ in scenario.sweep]
+    for values in itertools.product(*(values for _, values in scenario.sweep)):
+        yield tuple(zip(keys, values))
+
+
+def _apply_point(scenario: Scenario, point: tuple[tuple[str, object], ...]) -> Scenario:
+    """The scenario with one sweep point's values set, and ``sweep=()``."""
+    for key, value in point:
+        scenario = _set_key(scenario, key, value)
+    return dataclasses.replace(scenario, sweep=())
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, object]:
+    """The resolved scenario as plain TOML-ready data (dicts, lists, scalars).
+
+    Every key is present, in schema order, except ``figure`` when it is None.
+    ``users`` is a list of tables and ``sweep`` a table of lists.
+    """
+    data: dict[str, object] = {}
+    for f in dataclasses.fields(Scenario):
+        value = getattr(scenario, f.name)
+        if f.name == "figure" and value is None:
+            continue
+        data[f.name] = {k: _plain(v) for k, v in value} if f.name == "sweep" else _plain(value)
+    return data
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The resolved scenario as TOML that loads back to an equal scenario."""
+    return dumps_toml(scenario_to_dict(scenario))
+
+
+# --------------------------------------------------------------------------
+# Reading
+# --------------------------------------------------------------------------
+
+
+def _read_toml(path: Path, source: str) -> dict[str, object]:
+    """Parse the file, turning every I/O or syntax problem into a ScenarioError."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError("file not found", file=source) from None
+    except IsADirectoryError:
+        raise ScenarioError("is a directory, not a scenario file", file=source) from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"not UTF-8 text (byte {err.start})", file=source) from None
+    except OSError as err:
+        raise ScenarioError(f"cannot read: {err.strerror or err}", file=source) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:  # its message ends "(at line N, column M)"
+        raise ScenarioError(f"TOML syntax error: {err}", file=source) from None
+
+
+@contextmanager
+def _in_file(source: str) -> Iterator[None]:
+    """Name ``source`` in any ScenarioError raised inside."""
+    try:
+        yield
+    except ScenarioError as err:
+        if err.file is not None:
+            raise
+        raise ScenarioError(err.reason, key=err.key, file=source) from None
+
+
+def _error(key: str, reason: str) -> ScenarioError:
+    return ScenarioError(reason, key=key)
+
+
+def _reject_unknown(table: Mapping[str, object], known: tuple[str, ...], prefix: str) -> None:
+    """Raise on the first key not in ``known``, suggesting the closest one."""
+    for key in table:
+        if key not in known:
+            raise _error(prefix + key, _unknown_reason(key, known))
+
+
+def _unknown_reason(key: str, known: tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(key, known, n=1)
+    if close:
+        return f'unknown key, did you mean "{close[0]}"?'
+    return f"unknown key (expected one of: {', '.join(known)})"
+
+
+def _parse_table(name: str, cls: type, raw: object) -> object:
+    """One ``[table]`` of plain values into its dataclass."""
+    if not isinstance(raw, dict):
+        raise _error(name, f"must be a table, got {_show(raw, kind=True)}")
+    known = tuple(f.name for f in dataclasses.fields(cls))
+    _reject_unknown(raw, known, name + ".")
+    values = {key: _parse_value(f"{name}.{key}", value) for key, value in raw.items()}
+    return cls(**values)
+
+
+def _parse_value(key: str, raw: object, where: str | None = None) -> object:
+    """Validate one value of a ``table.field`` key: type, finiteness, range.
+
+    ``where`` is the key named in errors (default ``key``); the sweep uses
+    ``sweep.<key>``. Returns the value as stored: floats as float, vectors
+    as tuples, ``uav.array_axis`` normalised to unit length.
+    """
+    where = where or key
+    value = _coerce(_FIELD_TYPES[key], raw, where)
+    if key in _BOUNDS:
+        _check_bound(where, value, *_BOUNDS[key])
+    if key in _CHOICES and value not in _CHOICES[key]:
+        raise _error(where, f"must be one of {_choices(_CHOICES[key])}, got {_show(value)}")
+    if key == "uav.array_axis":
+        value = _unit(where, value)
+    return value
+
+
+def _coerce(hint: object, raw: object, where: str) -> object:
+    """Check ``raw`` against a field's type; int is accepted for float."""
+    if hint is float:
+        return _as_float(raw, where)
+    if hint is int:
+        return _as_int(raw, where)
+    if hint is bool:
+        if not isinstance(raw, bool):
+            raise _error(where, f"must be true or false, got {_show(raw, kind=True)}")
+        return raw
+    if hint is str:
+        if not isinstance(raw, str):
+            raise _error(where, f"must be a string, got {_show(raw, kind=True)}")
+        return raw
+    return _as_vector(raw, len(typing.get_args(hint)), where)  # Vec2 / Vec3
+
+
+def _as_float(raw: object, where: str) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        raise _error(where, f"must be a number, got {_show(raw, kind=True)}")
+    try:
+        value = float(raw)
+    except OverflowError:
+        value = math.inf
+    if not math.isfinite(value):
+        raise _error(where, f"must be finite, got {_show(raw)}")
+    return value
+
+
+def _as_int(raw: object, where: str) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        raise _error(where, f"must be an integer, got {_show(raw, kind=True)}")
+    return raw
+
+
+def _as_vector(raw: object, length: int, where: str) -> tuple[float, ...]:
+    if not isinstance(raw, list) or len(raw) != length:
+        raise _error(where, f"must be a list of {length} numbers, got {_show(raw, kind=True)}")
+    return tuple(_as_float(x, f"{where}[{i}]") for i, x in enumerate(raw))
+
+
+def _check_bound(where: str, value: float, op: str, bound: float) -> None:
+    ok = value > bound if op == ">" else value >= bound
+    if not ok:
+        raise _error(where, f"must be {op} {bound}, got {_show(value)}")
+
+
+def _unit(where: str, axis: tuple[float, ...]) -> tuple[float, ...]:
+    """Normalise a nonzero vector; a (nearly) unit one is kept as it is."""
+    norm = math.sqrt(sum(x * x for x in axis))
+    if norm == 0.0:
+        raise _error(where, f"must have nonzero length, got {_show(list(axis))}")
+    if abs(norm - 1.0) <= 1e-12:  # keeps normalisation idempotent (round trip)
+        return axis
+    return tuple(x / norm for x in axis)
+
+
+def _parse_name(raw: object) -> str:
+    if not isinstance(raw, str):
+        raise _error("name", f"must be a string, got {_show(raw, kind=True)}")
+    if not _SAFE_NAME.fullmatch(raw):
+        raise _error(
+            "name",
+            "must be non-empty, of letters, digits, '-', '_' and '.', and start with a "
+            f"letter or digit (it names results/<name>/), got {_show(raw)}",
+        )
+    return raw
+
+
+def _parse_figure(raw: object) -> str | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, str) or raw not in FIGURES:
+        raise _error("figure", f"must be one of {_choices(FIGURES)}, got {_show(raw)}")
+    return raw
+
+
+def _parse_methods(raw: object) -> tuple[str, ...]:
+    _check_nonempty_list(raw, "methods", "method names")
+    for i, method in enumerate(raw):
+        if method not in METHODS:
+            raise _error(f"methods[{i}]", f"must be one of {_choices(METHODS)}, got {_show(method)}")
+    return _no_repeats(raw, "methods")
+
+
+def _parse_seeds(raw: object) -> tuple[int, ...]:
+    _check_nonempty_list(raw, "seeds", "integers")
+    for i, seed in enumerate(raw):
+        _check_bound(f"seeds[{i}]", _as_int(seed, f"seeds[{i}]"), ">=", 0)
+    return _no_repeats(raw, "seeds")
+
+
+def _check_nonempty_list(raw: object, where: str, what: str) -> None:
+    if not isinstance(raw, list) or not raw:
+        raise _error(where, f"must be a non-empty list of {what}, got {_show(raw, kind=True)}")
+
+
+def _no_repeats(values: list, where: str) -> tuple:
+    """The values as a tuple; a repeat would duplicate cases, so it is an error."""
+    for i, value in enumerate(values):
+        if value in values[:i]:
+            raise _error(f"{where}[{i}]", f"duplicate value {_show(value)}")
+    return tuple(values)
+
+
+def _parse_users(raw: object) -> tuple[User, ...]:
+    """``[[users]]`` tables; no ``users`` key at all means the defaults."""
+    if raw is None:
+        return DEFAULT_USERS
+    if not isinstance(raw, list) or not all(isinstance(u, dict) for u in raw):
+        raise _error("users", f"must be an array of tables ([[users]]), got {_show(raw, kind=True)}")
+    if not raw:
+        raise _error("users", "must list at least one user")
+    users = []
+    for i, table in enumerate(raw):
+        prefix = f"users[{i}]."
+        _reject_unknown(table, ("position_m",), prefix)
+        if "position_m" not in table:
+            raise _error(prefix + "position_m", "missing: every user needs a ground position [x, y]")
+        users.append(User(_as_vector(table["position_m"], 2, prefix + "position_m")))
+    return tuple(users)
+
+
+def _parse_sweep(raw: object, base: Scenario) -> tuple[tuple[str, tuple], ...]:
+    """``[sweep]``: dotted key -> non-empty list, each value checked like the key."""
+    if not isinstance(raw, dict):
+        raise _error("sweep", f"must be a table, got {_show(raw, kind=True)}")
+    sweep = []
+    for key, values in _flatten(raw):
+        where = f"sweep.{key}"
+        _check_sweep_key(key, where)
+        if not isinstance(values, list) or not values:
+            raise _error(where, f"must be a non-empty list of values, got {_show(values, kind=True)}")
+        parsed = [_parse_sweep_value(key, v, where, base) for v in values]
+        sweep.append((key, _no_repeats(parsed, where)))
+    return tuple(sweep)
+
+
+def _flatten(table: Mapping[str, object], prefix: str = "") -> Iterator[tuple[str, object]]:
+    """Dotted keys in file order; ``mpc.horizon = [...]`` unquoted nests a table."""
+    for key, value in table.items():
+        if isinstance(value, dict):
+            yield from _flatten(value, f"{prefix}{key}.")
+        else:
+            yield prefix + key, value
+
+
+def _check_sweep_key(key: str, where: str) -> None:
+    head = key.split(".")[0]
+    if head in ("methods", "seeds"):
+        raise _error(where, f"cannot be swept: list them in `{head}`, each one is already its own case")
+    if head in _BOOKKEEPING_KEYS:
+        raise _error(where, f'cannot be swept (sweep "table.key" values or "{USERS_COUNT}")')
+    if key not in SWEEPABLE:
+        close = difflib.get_close_matches(key, SWEEPABLE, n=1)
+        hint = f', did you mean "{close[0]}"?' if close else ' (use "table.key" or "users.count")'
+        raise _error(where, f"unknown key{hint}")
+
+
+def _parse_sweep_value(key: str, raw: object, where: str, base: Scenario) -> object:
+    if key != USERS_COUNT:
+        return _parse_value(key, raw, where)
+    count = _as_int(raw, where)
+    if not 1 <= count <= len(base.users):
+        raise _error(where, f"must be between 1 and {len(base.users)} (the number of users), got {count}")
+    return count
+
+
+def _set_key(scenario: Scenario, key: str, value: object) -> Scenario:
+    """One sweep value applied: ``table.field`` or ``users.count``."""
+    if key == USERS_COUNT:
+        return dataclasses.replace(scenario, users=scenario.users[:value])
+    table, name = key.split(".")
+    return dataclasses.replace(scenario, **{table: dataclasses.replace(getattr(scenario, table), **{name: value})})
+
+
+def _check_point(scenario: Scenario, point: tuple[tuple[str, object], ...]) -> None:
+    """Cross-field checks on one sweep point; the point is named in the error."""
+    try:
+        _check_consistency(scenario)
+    except ScenarioError as err:
+        if not point:
+            raise
+        where = ", ".join(f"{k} = {_show(_plain(v))}" for k, v in point)
+        raise _error(err.key, f"{err.reason} (at sweep point {where})") from None
+
+
+def _check_consistency(s: Scenario) -> None:
+    """Checks that involve more than one key."""
+    z_min, z_max = s.limits.z_min_m, s.limits.z_max_m
+    if z_min > z_max:
+        raise _error("limits.z_min_m", f"must be <= limits.z_max_m ({z_max!r}), got {z_min!r}")
+    if s.limits.an_power_min_w > s.limits.p_tx_max_w:
+        raise _error(
+            "limits.an_power_min_w",
+            f"must be <= limits.p_tx_max_w ({s.limits.p_tx_max_w!r}), got {s.limits.an_power_min_w!r}",
+        )
+    for key in ("start_m", "goal_m"):
+        z = getattr(s.uav, key)[2]
+        if not z_min <= z <= z_max:
+            raise _error(
+                f"uav.{key}",
+                f"altitude {z!r} must lie in [limits.z_min_m, limits.z_max_m] = [{z_min!r}, {z_max!r}]",
+            )
+    if s.uav.start_m == s.uav.goal_m:
+        raise _error("uav.goal_m", "must differ from uav.start_m (distances are normalised by |q_A - q_B|)")
+
+
+# --------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------
+
+
+def _plain(value: object) -> object:
+    """Dataclasses to dicts and tuples to lists, recursively."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def dumps_toml(data: Mapping[str, object]) -> str:
+    """A small TOML writer for scenario-shaped data.
+
+    Top-level scalars and arrays first, then one ``[table]`` per dict and one
+    ``[[table]]`` per entry of a list of dicts. Tables hold scalars and
+    (nested) arrays only. Floats are written with ``repr`` so they stay floats
+    and round-trip exactly.
+    """
+    lines = _toml_pairs({k: v for k, v in data.items() if not _is_table(v)})
+    for key, value in data.items():
+        if isinstance(value, dict):
+            lines += ["", f"[{_toml_key(key)}]", *_toml_pairs(value)]
+        elif _is_table(value):
+            for table in value:
+                lines += ["", f"[[{_toml_key(key)}]]", *_toml_pairs(table)]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_pairs(table: Mapping[str, object]) -> list[str]:
+    return [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+
+
+def _is_table(value: object) -> bool:
+    """A table or a non-empty array of tables."""
+    if isinstance(value, dict):
+        return True
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+
+
+def _toml_key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)  # always has '.', 'e' or both: stays a float
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} as a TOML value")
+
+
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string; other control characters as \\uXXXX."""
+    out = []
+    for ch in text:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+# --------------------------------------------------------------------------
+# Messages
+# --------------------------------------------------------------------------
+
+
+def _choices(options: tuple[str, ...]) -> str:
+    return ", ".join(f'"{o}"' for o in options)
+
+
+_KINDS = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array"}
+
+
+def _show(value: object, kind: bool = False) -> str:
+    """A value as TOML writes it; with ``kind``, its TOML type too: ``"5" (string)``."""
+    if _is_table(value):
+        return "a table" if isinstance(value, dict) else "an array of tables"
+    try:
+        text = _toml_value(value)
+    except TypeError:  # e.g. a TOML date
+        text = str(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    if kind:
+        text += f" ({_KINDS.get(type(value), type(value).__name__)})"
+    return text

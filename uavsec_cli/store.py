@@ -1,0 +1,463 @@
+"""Result store: one folder per scenario, Parquet tables, one file per case (SPEC §10).
+
+Layout of ``<out>/<scenario.name>/``::
+
+    scenario.toml            the resolved scenario
+    manifest.json            versions, git commit, times, per-case status
+    cases/<case_id>.parquet  one row per case       (written LAST: marks the case complete)
+    slots/<case_id>.parquet  one row per slot
+    users/<case_id>.parquet  one row per slot and user
+    iterations/<case_id>.parquet  one row per inner iteration and stage
+    logs/<case_id>.log       the case's free-text log, when it has one
+    .lock                    held (flock) by the run writing the folder
+
+Every file is written atomically (temporary name in the same directory, fsync,
+``os.replace``). A case is complete exactly when ``cases/<case_id>.parquet``
+exists; :func:`clean_partial` removes what an interrupted run may leave behind.
+
+Column names and order come from :mod:`uavsec_cli.records`; the Arrow types
+are fixed here, so every file of a table, and an empty table, share one schema.
+Only this module and the plots know the schema.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import math
+import os
+import platform
+import subprocess
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from uavsec_cli.errors import UsageError
+from uavsec_cli.records import (
+    CASES_COLUMNS,
+    ITERATIONS_COLUMNS,
+    SLOTS_COLUMNS,
+    STATUS_FAILED,
+    TABLES,
+    USERS_COLUMNS,
+    CaseResult,
+)
+
+F64 = pa.float64()
+I64 = pa.int64()
+BOOL = pa.bool_()
+STR = pa.string()
+F64_LIST = pa.list_(pa.float64())
+
+DETAIL_TABLES = ("slots", "users", "iterations")  # written before ``cases``
+SORT_KEYS = {
+    "cases": ("case_id",),
+    "slots": ("case_id", "slot"),
+    "users": ("case_id", "slot", "user"),
+    "iterations": ("case_id", "slot", "iteration"),
+}
+MANIFEST_PACKAGES = ("uavsec", "numpy", "cvxpy", "clarabel")
+SCENARIO_FILE = "scenario.toml"
+MANIFEST_FILE = "manifest.json"
+LOCK_FILE = ".lock"
+LOG_DIR = "logs"
+TMP_MARK = ".tmp-"
+
+_CASES_TYPES = {
+    "case_id": STR, "method": STR, "seed": I64, "status": STR, "n_slots": I64,
+    "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
+    "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
+    "wall_s": F64, "solver_s": F64,
+}
+_SLOTS_TYPES = {
+    **{name: F64 for name in SLOTS_COLUMNS},
+    "case_id": STR, "slot": I64, "feasible": BOOL, "inner_iterations": I64,
+    "w_re": F64_LIST, "w_im": F64_LIST, "m_re": F64_LIST, "m_im": F64_LIST,
+}
+_USERS_TYPES = {**{name: F64 for name in USERS_COLUMNS}, "case_id": STR, "slot": I64, "user": I64}
+_ITERATIONS_TYPES = {
+    **{name: F64 for name in ITERATIONS_COLUMNS},
+    "case_id": STR, "slot": I64, "iteration": I64, "stage": STR, "status": STR,
+}
+_TYPES = {
+    "cases": _CASES_TYPES, "slots": _SLOTS_TYPES,
+    "users": _USERS_TYPES, "iterations": _ITERATIONS_TYPES,
+}
+
+
+class ResultsInUseError(UsageError):
+    """Another uavsec run holds the results folder's lock (a usage error: exit 2)."""
+
+
+# --------------------------------------------------------------------------- schemas
+
+
+def swept_type(values: Sequence) -> pa.DataType:
+    """Arrow type of a swept key's column, from all the values it takes.
+
+    Integers give int64, numbers float64, booleans bool, strings string, and
+    numeric vectors list<float64>; anything else is stored as its JSON text.
+    """
+    values = list(values)
+    if values and all(isinstance(v, bool) for v in values):
+        return BOOL
+    if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return I64
+    if values and all(_is_number(v) for v in values):
+        return F64
+    if values and all(isinstance(v, str) for v in values):
+        return STR
+    if values and all(isinstance(v, (list, tuple)) and all(_is_number(x) for x in v) for v in values):
+        return F64_LIST
+    return STR
+
+
+def _is_number(value) -> bool:
+    """True for int and float values, but not bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def sweep_fields(scenario) -> tuple[pa.Field, ...]:
+    """The extra ``cases`` columns of a scenario: one per swept key, in sweep order."""
+    return tuple(pa.field(key, swept_type(values)) for key, values in scenario.sweep)
+
+
+def table_schema(table: str, swept: Sequence[pa.Field] = ()) -> pa.Schema:
+    """Arrow schema of ``table``; ``swept`` fields follow the fixed ``cases`` columns."""
+    if table not in TABLES:
+        raise ValueError(f"unknown table {table!r}; expected one of {sorted(TABLES)}")
+    types = _TYPES[table]
+    fields = [pa.field(name, types[name]) for name in TABLES[table]]
+    if table == "cases":
+        clash = {f.name for f in swept} & set(CASES_COLUMNS)
+        if clash:
+            raise ValueError(f"swept keys clash with cases columns: {sorted(clash)}")
+        fields.extend(swept)
+    return pa.schema(fields)
+
+
+def _coerce(value, typ: pa.DataType, column: str):
+    """Prepare one cell for Arrow; reject values Arrow would silently mangle."""
+    if value is None:
+        return None
+    if typ == I64:
+        if isinstance(value, bool) or not float(value).is_integer():
+            raise ValueError(f"column {column!r} is int64 but got {value!r}")
+        return int(value)
+    if typ == F64_LIST:
+        return [float(x) for x in value]
+    if typ == STR and not isinstance(value, str):
+        return json.dumps(value)
+    return value
+
+
+def rows_to_table(rows: Sequence[Mapping], schema: pa.Schema, table: str = "") -> pa.Table:
+    """Build a table with exactly ``schema`` from row dicts.
+
+    A missing key becomes null; a key not in the schema is an error, since it
+    means the producer and the contract in :mod:`uavsec_cli.records` disagree.
+    """
+    names = set(schema.names)
+    for row in rows:
+        unknown = set(row) - names
+        if unknown:
+            raise ValueError(f"{table or 'table'} row has unknown columns {sorted(unknown)}")
+    arrays = []
+    for f in schema:
+        values = [_coerce(row.get(f.name), f.type, f.name) for row in rows]
+        arrays.append(pa.array(values, type=f.type))
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str, pa.Table]:
+    """Arrow tables of one case's rows, keyed by table name; ``case_id`` filled in."""
+    case_id = result.case["case_id"]
+    out = {"cases": rows_to_table([result.case], table_schema("cases", swept), "cases")}
+    for table in DETAIL_TABLES:
+        rows = [{"case_id": case_id, **row} for row in getattr(result, table)]
+        out[table] = rows_to_table(rows, table_schema(table), table)
+    return out
+
+
+def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float) -> dict:
+    """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
+    row = {name: math.nan for name in CASES_COLUMNS}
+    row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
+               n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan)
+    row.update(swept)
+    return row
+
+
+# --------------------------------------------------------------------------- paths
+
+
+def results_dir(out_dir: str | os.PathLike, name: str) -> Path:
+    """The folder of one scenario's results, ``<out>/<name>``."""
+    return Path(out_dir) / name
+
+
+def case_path(root: Path, table: str, case_id: str) -> Path:
+    """Where ``table``'s file of one case lives."""
+    return Path(root) / table / f"{case_id}.parquet"
+
+
+def log_path(root: Path, case_id: str) -> Path:
+    """Where one case's log lives."""
+    return Path(root) / LOG_DIR / f"{case_id}.log"
+
+
+def is_results_dir(root: str | os.PathLike) -> bool:
+    """True if ``root`` looks like a results folder (has ``cases/`` or a manifest)."""
+    root = Path(root)
+    return root.is_dir() and ((root / "cases").is_dir() or (root / MANIFEST_FILE).is_file())
+
+
+def init_results_dir(root: Path) -> None:
+    """Create the folder and its table and log sub-folders (idempotent)."""
+    for sub in (*TABLES, LOG_DIR):
+        (Path(root) / sub).mkdir(parents=True, exist_ok=True)
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+def _tmp_path(path: Path) -> Path:
+    """Temporary sibling of ``path``: hidden, and marked with this process's pid."""
+    return path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}")
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (best effort on odd filesystems)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def _atomic_target(path: Path) -> Iterator[Path]:
+    """Yield a temporary path to write; on success fsync it and move it onto ``path``."""
+    path = Path(path)
+    tmp = _tmp_path(path)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    _fsync_dir(path.parent)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with _atomic_target(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_parquet(path: Path, table: pa.Table) -> None:
+    """Write ``table`` to a Parquet file at ``path`` atomically."""
+    with _atomic_target(path) as tmp:
+        pq.write_table(table, tmp)
+
+
+# --------------------------------------------------------------------------- cases
+
+
+def write_case(root: Path, tables: Mapping[str, pa.Table], log: str = "") -> None:
+    """Store one finished case: detail tables and log first, ``cases`` last.
+
+    An existing ``cases`` file of the same case is removed first, so a rewrite
+    (``--force``) that is interrupted leaves the case incomplete, never a mix.
+    """
+    root = Path(root)
+    case_id = tables["cases"].column("case_id")[0].as_py()
+    case_path(root, "cases", case_id).unlink(missing_ok=True)
+    for table in DETAIL_TABLES:
+        atomic_write_parquet(case_path(root, table, case_id), tables[table])
+    if log:
+        atomic_write_text(log_path(root, case_id), log)
+    else:
+        log_path(root, case_id).unlink(missing_ok=True)
+    atomic_write_parquet(case_path(root, "cases", case_id), tables["cases"])
+
+
+def remove_case(root: Path, case_id: str) -> None:
+    """Delete every file of one case, its ``cases`` file first."""
+    for table in ("cases", *DETAIL_TABLES):
+        case_path(root, table, case_id).unlink(missing_ok=True)
+    log_path(root, case_id).unlink(missing_ok=True)
+
+
+def _case_ids_in(directory: Path) -> set[str]:
+    """Case ids of the (non-temporary) Parquet files in one table folder."""
+    if not directory.is_dir():
+        return set()
+    return {p.stem for p in directory.glob("*.parquet") if not p.name.startswith(".")}
+
+
+def completed_case_ids(root: str | os.PathLike) -> set[str]:
+    """Ids of the complete cases: those whose ``cases`` file exists."""
+    return _case_ids_in(Path(root) / "cases")
+
+
+def clean_partial(root: str | os.PathLike) -> list[Path]:
+    """Remove temporary files and the files of incomplete cases; return what went.
+
+    Call only while holding the folder's lock: any temporary file is then stale.
+    """
+    root = Path(root)
+    removed = [p for p in root.rglob(f".*{TMP_MARK}*") if p.is_file()]
+    complete = completed_case_ids(root)
+    for table in DETAIL_TABLES:
+        removed += [case_path(root, table, cid) for cid in _case_ids_in(root / table) - complete]
+    logs = root / LOG_DIR
+    if logs.is_dir():
+        removed += [p for p in logs.glob("*.log") if p.stem not in complete and p.name != "error.log"]
+    for path in removed:
+        path.unlink(missing_ok=True)
+    return removed
+
+
+def stored_statuses(root: str | os.PathLike, case_ids: Iterable[str]) -> dict[str, str]:
+    """The stored ``status`` of each given complete case."""
+    out = {}
+    for case_id in case_ids:
+        table = pq.read_table(case_path(Path(root), "cases", case_id), columns=["status"])
+        out[case_id] = table.column("status")[0].as_py()
+    return out
+
+
+def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
+    """True if a complete case's ``cases`` file has exactly ``schema``."""
+    return pq.read_schema(case_path(root, "cases", case_id)).remove_metadata().equals(schema)
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
+    """All case files of one table, concatenated and sorted by case, slot, user, iteration.
+
+    Only complete cases are read. With no case, the result is empty but has
+    the table's fixed columns and dtypes.
+    """
+    root = Path(results_dir)
+    schema = table_schema(table)  # validates the name
+    ids = sorted(completed_case_ids(root) & _case_ids_in(root / table))
+    if not ids:
+        return schema.empty_table().to_pandas()
+    parts = [pq.read_table(case_path(root, table, cid)) for cid in ids]
+    merged = pa.concat_tables(parts, promote_options="default")
+    frame = merged.to_pandas()
+    keys = [k for k in SORT_KEYS[table] if k in frame.columns]
+    return frame.sort_values(keys, kind="stable").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- manifest
+
+
+def package_versions() -> dict[str, str | None]:
+    """Versions of python and the packages named in SPEC §10 (None if absent)."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in MANIFEST_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_commit() -> str | None:
+    """``git rev-parse HEAD`` in the package's directory, or None if that fails."""
+    try:
+        done = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
+            capture_output=True, text=True, timeout=5, check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    commit = done.stdout.strip()
+    return commit if done.returncode == 0 and commit else None
+
+
+def now_iso() -> str:
+    """The current UTC time, ISO 8601."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def write_manifest(root: Path, manifest: Mapping) -> None:
+    """Write ``manifest.json`` atomically."""
+    text = json.dumps(manifest, indent=2, sort_keys=False, default=str) + "\n"
+    atomic_write_text(Path(root) / MANIFEST_FILE, text)
+
+
+def read_manifest(root: str | os.PathLike) -> dict | None:
+    """The stored manifest, or None if there is none."""
+    path = Path(root) / MANIFEST_FILE
+    return json.loads(path.read_text("utf-8")) if path.is_file() else None
+
+
+def write_scenario_text(root: Path, text: str) -> None:
+    """Write the resolved scenario, ``scenario.toml``, atomically."""
+    atomic_write_text(Path(root) / SCENARIO_FILE, text)
+
+
+# --------------------------------------------------------------------------- lock
+
+
+def _lock_holder(path: Path) -> str:
+    """The pid written in a lock file, or "unknown"."""
+    try:
+        return path.read_text().strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+@contextmanager
+def locked(root: Path, label: str | None = None) -> Iterator[None]:
+    """Hold an exclusive, non-blocking ``flock`` on ``<root>/.lock``.
+
+    Raises :class:`ResultsInUseError` naming ``label`` (default: ``root``) and
+    the holder's pid if another process has it. The lock dies with the process.
+    """
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    path = root / LOCK_FILE
+    fh = open(path, "a+")  # no truncation before the lock is ours
+    try:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ResultsInUseError(
+                f"{label or root} is in use by another uavsec run (pid {_lock_holder(path)})"
+            ) from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        try:
+            yield
+        finally:
+            fh.seek(0)
+            fh.truncate()
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    finally:
+        fh.close()

@@ -1,0 +1,107 @@
+"""P6.1: artificial noise for fixed trajectory and beams (eq. 57–61, SPEC §7).
+
+Per horizon slot j an SDP in the lifted AN matrix M_j >= 0. With the beams
+fixed, T_k(M) = c_k + Tr(H_k M) and I_k(M) = T_k - Tr(H_k W_k):
+
+    R_k   >= log2 T_k(M) - [log2 I_k^n + (I_k - I_k^n)/(I_k^n ln2)]
+    C_e,k <= log2 E_k^n + (E_k - E_k^n)/(E_k^n ln2) - log2 F(M)
+    rank one: delta (Tr M - u^H M u),   Tr M >= an_power_min_w.
+
+Only the concave log2 I_k and log2 E_k are replaced by tangents, which lie
+above them: both bounds are global and tight at M^n.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from ..control.case_data import CaseData, Iterate, principal
+from .base import LN2, Subproblem, hermitian_rows
+from .beamforming import _traces, normalised_channels, transmit_budget
+
+
+class ArtificialNoiseProblem(Subproblem):
+    """P6.1 over the whole horizon."""
+
+    stage = "P6"
+
+    def _build(self) -> None:
+        K, N, H = self.K, self.N, self.H
+        self.M = [cp.Variable((N, N), hermitian=True, name=f"M{j}") for j in range(H)]
+        self.Z = [cp.Variable(K + 1) for _ in range(H)]  # Tr(H_k M), then Tr(G M)
+        self.Rv = cp.Variable((H, K))
+        self.Cv = cp.Variable((H, K))
+        self.sr = cp.Variable((H, K), nonneg=True)
+        self.sc = cp.Variable((H, K), nonneg=True)
+        p = self.par = {
+            "A": [cp.Parameter((K + 1, N * N), complex=True) for _ in range(H)],
+            "U": [cp.Parameter(N * N, complex=True) for _ in range(H)],
+            "c": cp.Parameter((H, K)),  # sum_r Tr(H_k W_r) + 1
+            "invI": cp.Parameter((H, K), nonneg=True),
+            "kapI": cp.Parameter((H, K)),
+            "invE": cp.Parameter((H, K), nonneg=True),
+            "kapE": cp.Parameter((H, K)),
+            "budget": cp.Parameter(H, nonneg=True),  # cap on Tr M_j
+            "an_min": cp.Parameter(nonneg=True),
+            "w_tx": cp.Parameter(nonneg=True),
+            "w_sec": cp.Parameter(nonneg=True),
+            "slack": cp.Parameter(nonneg=True),
+            "r_min": cp.Parameter(),
+            "r_max": cp.Parameter(),
+        }
+        cons, cost = [], 0
+        for j in range(H):
+            Mj, Z = self.M[j], self.Z[j]
+            trM = cp.real(cp.trace(Mj))
+            cons += [
+                Mj >> 0,
+                Z == cp.real(p["A"][j] @ cp.vec(Mj, order="F")),
+                self.Rv[j] <= cp.log(p["c"][j] + Z[:K]) / LN2
+                - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j],
+                self.Cv[j] >= p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2,
+                trM >= p["an_min"],
+                trM <= p["budget"][j],
+            ]
+            cost += p["w_tx"] * trM - cp.real(p["U"][j] @ cp.vec(Mj, order="F"))
+        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
+        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+
+    def _set(self, it: Iterate, data: CaseData) -> None:
+        p, H = self.par, self.H
+        Hk, G = normalised_channels(it, data)
+        Pn = _traces(Hk, it.W)  # (H, K, K)
+        own = np.einsum("jkk->jk", Pn)
+        c = Pn.sum(axis=2) + 1.0
+        bM = np.real(np.einsum("jkab,jba->jk", Hk, it.M))
+        In = c - own + bM
+        e = np.real(np.einsum("jab,jkba->jk", G, it.W))
+        f = np.real(np.einsum("jab,jba->j", G, it.M))
+        En = e + f[:, None] + 1.0
+        u, _ = principal(it.M)  # (H, N)
+        U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
+        A = hermitian_rows(np.concatenate([Hk, G[:, None]], axis=1))
+        Urows = hermitian_rows(U)
+        for j in range(H):
+            p["A"][j].value = A[j]
+            p["U"][j].value = Urows[j]
+        p["c"].value = c
+        p["invI"].value = 1.0 / (In * LN2)
+        p["kapI"].value = -(c - own) / (In * LN2) - np.log2(In) + 1.0 / LN2
+        p["invE"].value = 1.0 / (En * LN2)
+        p["kapE"].value = np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2
+        tr_W = np.real(np.einsum("jkii->j", it.W))
+        p["budget"].value = np.maximum(data.an_min_w, transmit_budget(it, data) - tr_W)
+        p["an_min"].value = data.an_min_w
+        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["w_sec"].value = data.w_secrecy
+        p["slack"].value = data.slack_penalty
+        p["r_min"].value = data.r_min
+        p["r_max"].value = data.r_max
+
+    def _extract(self, it: Iterate, data: CaseData) -> Iterate:
+        new = it.copy()
+        M = np.array([m.value for m in self.M])
+        new.M = 0.5 * (M + np.conj(np.swapaxes(M, -1, -2)))
+        return new

@@ -1,0 +1,104 @@
+"""What the three subproblems share: solving with fallbacks, statistics, caching.
+
+Each subproblem is compiled once per shape with cvxpy Parameters (DPP, SPEC §13)
+and re-solved with new parameter values. ``reuse=False`` rebuilds the problem
+before every solve, as MATLAB CVX does: the honest baseline for benchmarks.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+LN2 = float(np.log(2.0))
+# Ordered attempts: Clarabel at default tolerances, Clarabel relaxed, then SCS.
+ATTEMPTS = (
+    ("CLARABEL", {}),
+    ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
+                  "max_iter": 400, "static_regularization_constant": 1e-7}),
+    ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}),
+)
+ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+
+
+@dataclass(frozen=True)
+class SolveStats:
+    """Outcome of one subproblem solve, over all attempts."""
+
+    status: str  # cvxpy status of the accepted attempt, or "failed: ..." / "error: ..."
+    solver_s: float  # the solvers' own time, summed over attempts [s]
+    wall_s: float  # wall time of the whole solve call, parameter updates included [s]
+    ok: bool  # a usable solution was produced
+    solver: str = ""  # the solver that produced it
+
+
+def _finite(variables) -> bool:
+    return all(v.value is not None and np.all(np.isfinite(v.value)) for v in variables)
+
+
+def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
+    """Solve, retrying with relaxed Clarabel settings and then SCS (SPEC §13).
+
+    Returns (status, summed solver time, ok, solver name). Never raises on a
+    solver failure: the caller keeps its previous iterate and records the status.
+    """
+    solver_s = 0.0
+    statuses = []
+    for solver, opts in attempts:
+        try:
+            problem.solve(solver=solver, warm_start=True, **opts)
+        except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+            statuses.append(f"{solver}:{type(exc).__name__}")
+            continue
+        stats = problem.solver_stats
+        solver_s += float(stats.solve_time or 0.0) if stats is not None else 0.0
+        if problem.status in ACCEPTED and _finite(variables):
+            return problem.status, solver_s, True, solver
+        statuses.append(f"{solver}:{problem.status}")
+    return "failed: " + ", ".join(statuses), solver_s, False, ""
+
+
+class Subproblem:
+    """Base class: owns its cvxpy problem; subclasses define _build, _set and _extract."""
+
+    stage = ""
+
+    def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
+        self.K, self.N, self.H, self.reuse = K, N, H, reuse
+        self.shape = shape
+        self._build()
+        assert self.problem.is_dpp(), f"{type(self).__name__} is not DPP"
+
+    def _build(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _set(self, it, data) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _extract(self, it, data):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def step(self, it, data):
+        """Update the parameters from the iterate, solve, return (new iterate, SolveStats).
+
+        On failure the previous iterate is returned unchanged, with the status.
+        """
+        t0 = time.perf_counter()
+        if not self.reuse:
+            self._build()
+        self._set(it, data)
+        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables())
+        new = self._extract(it, data) if ok else it
+        return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
+
+
+def hermitian_rows(X: np.ndarray) -> np.ndarray:
+    """Rows r with Tr(X Y) = Re(r @ vec_F(Y)) for Hermitian X, Y (..., N, N) -> (..., N*N).
+
+    r = conj(X) flattened in column-major order, matching ``cp.vec(Y, order="F")``.
+    """
+    X = np.asarray(X)
+    return np.conj(np.swapaxes(X, -1, -2)).reshape(X.shape[:-2] + (-1,))

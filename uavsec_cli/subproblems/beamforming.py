@@ -1,0 +1,128 @@
+"""P5.2: transmit beamforming for fixed trajectory and AN (eq. 47–55, SPEC §7).
+
+Per horizon slot j an SDP in the lifted beams W_{j,k} >= 0. With
+T_k = sum_r Tr(H_k W_r) + Tr(H_k M) + 1 and I_k = T_k - Tr(H_k W_k)
+(channels divided by the noise power, SPEC §1):
+
+    R_k   >= log2 T_k - [log2 I_k^n + (I_k - I_k^n)/(I_k^n ln2)]
+    C_e,k <= log2 E_k^n + (E_k - E_k^n)/(E_k^n ln2) - log2 F,
+             E_k = Tr(G W_k) + Tr(G M) + 1,  F = Tr(G M) + 1
+    rank one: delta (Tr W_k - u_k^H W_k u_k), u_k the principal eigenvector of W_k^n.
+
+Auxiliary variables carry every trace and every rate bound, so that parameters
+only multiply parameter-free expressions (DPP).
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from ..control.case_data import CaseData, Iterate, principal
+from ..model.channel import gram
+from ..model.power import propulsion_power
+from .base import LN2, Subproblem, hermitian_rows
+
+
+def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
+    """Per-slot cap on beams + AN [W]: min(p_tx_max, P_max - P(v_j)) (19f and the budget)."""
+    fly = propulsion_power(it.v, data.propulsion)
+    return np.maximum(0.0, np.minimum(data.p_tx_max_w, data.p_max_w - fly))
+
+
+def normalised_channels(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray]:
+    """H_{j,k}/sigma^2 (H, K, N, N) and G_j/sigma_e^2 (H, N, N) at the slot-start positions."""
+    q = it.q[: it.v.shape[0]]
+    Hk = gram(data.user_rows(q)) / data.sigma2
+    G = gram(data.eve_row(q)) / data.sigma_e2
+    return Hk, G
+
+
+def _traces(Hk: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """P[j, k, r] = Tr(H_{j,k} X_{j,r}) for Hk (H, K, N, N) and X (H, R, N, N)."""
+    return np.real(np.einsum("jkab,jrba->jkr", Hk, X))
+
+
+class BeamformingProblem(Subproblem):
+    """P5.2 over the whole horizon (the slots decouple; one solve is cheaper than H)."""
+
+    stage = "P5"
+
+    def _build(self) -> None:
+        K, N, H = self.K, self.N, self.H
+        self.W = [[cp.Variable((N, N), hermitian=True, name=f"W{j}_{k}") for k in range(K)] for j in range(H)]
+        # Z[j][r][k] = Tr(H_jk W_jr) for k < K; Z[j][r][K] = Tr(G_j W_jr).
+        self.Z = [[cp.Variable(K + 1) for _ in range(K)] for _ in range(H)]
+        self.Rv = cp.Variable((H, K))  # lower bounds of R_k
+        self.Cv = cp.Variable((H, K))  # upper bounds of C_e,k
+        self.sr = cp.Variable((H, K), nonneg=True)  # slack of R_k >= R_min
+        self.sc = cp.Variable((H, K), nonneg=True)  # slack of C_e,k <= R_max
+        p = self.par = {
+            "A": [cp.Parameter((K + 1, N * N), complex=True) for _ in range(H)],
+            "U": [cp.Parameter((K, N * N), complex=True) for _ in range(H)],  # delta u u^H rows
+            "b1": cp.Parameter((H, K)),  # Tr(H_k M) + 1
+            "invI": cp.Parameter((H, K), nonneg=True),
+            "kapI": cp.Parameter((H, K)),
+            "invE": cp.Parameter((H, K), nonneg=True),
+            "kapE": cp.Parameter((H, K)),
+            "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k Tr W_jk
+            "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max + delta
+            "w_sec": cp.Parameter(nonneg=True),  # varpi_3
+            "slack": cp.Parameter(nonneg=True),
+            "r_min": cp.Parameter(),
+            "r_max": cp.Parameter(),
+        }
+        cons, cost = [], 0
+        for j in range(H):
+            tr = cp.hstack([cp.real(cp.trace(w)) for w in self.W[j]])
+            Y = cp.vstack([self.Z[j][r][:K] for r in range(K)])  # Y[r, k]
+            total = cp.sum(Y, axis=0)
+            own = cp.hstack([Y[k, k] for k in range(K)])
+            eve = cp.hstack([self.Z[j][k][K] for k in range(K)])
+            rank_lin = cp.hstack([cp.real(p["U"][j][k] @ cp.vec(self.W[j][k], order="F")) for k in range(K)])
+            for r in range(K):
+                cons += [self.W[j][r] >> 0,
+                         self.Z[j][r] == cp.real(p["A"][j] @ cp.vec(self.W[j][r], order="F"))]
+            cons += [
+                self.Rv[j] <= cp.log(total + p["b1"][j]) / LN2
+                - cp.multiply(p["invI"][j], total - own) + p["kapI"][j],
+                self.Cv[j] >= cp.multiply(p["invE"][j], eve) + p["kapE"][j],
+                cp.sum(tr) <= p["budget"][j],
+            ]
+            cost += p["w_tx"] * cp.sum(tr) - cp.sum(rank_lin)
+        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
+        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+
+    def _set(self, it: Iterate, data: CaseData) -> None:
+        p, K, H = self.par, self.K, self.H
+        Hk, G = normalised_channels(it, data)
+        Pn = _traces(Hk, it.W)  # (H, K, K)
+        bM = np.real(np.einsum("jkab,jba->jk", Hk, it.M))
+        In = Pn.sum(axis=2) - np.einsum("jkk->jk", Pn) + bM + 1.0
+        f = np.real(np.einsum("jab,jba->j", G, it.M))
+        En = np.real(np.einsum("jab,jkba->jk", G, it.W)) + f[:, None] + 1.0
+        u, _ = principal(it.W)  # (H, K, N)
+        U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
+        A = hermitian_rows(np.concatenate([Hk, G[:, None]], axis=1))
+        for j in range(H):
+            p["A"][j].value = A[j]
+            p["U"][j].value = hermitian_rows(U[j])
+        p["b1"].value = bM + 1.0
+        p["invI"].value = 1.0 / (In * LN2)
+        p["kapI"].value = -(bM + 1.0) / (In * LN2) - np.log2(In) + 1.0 / LN2
+        p["invE"].value = 1.0 / (En * LN2)
+        p["kapE"].value = np.log2(En) + (f[:, None] + 1.0) / (En * LN2) - 1.0 / LN2 - np.log2(f + 1.0)[:, None]
+        tr_M = np.real(np.einsum("jii->j", it.M))
+        p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
+        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["w_sec"].value = data.w_secrecy
+        p["slack"].value = data.slack_penalty
+        p["r_min"].value = data.r_min
+        p["r_max"].value = data.r_max
+
+    def _extract(self, it: Iterate, data: CaseData) -> Iterate:
+        new = it.copy()
+        new.W = np.array([[w.value for w in row] for row in self.W])
+        new.W = 0.5 * (new.W + np.conj(np.swapaxes(new.W, -1, -2)))
+        return new

@@ -1,0 +1,200 @@
+"""P4: the trajectory for fixed beams and AN, by SCA (eq. 24–46, SPEC §7).
+
+Decision variables: the horizon's velocities v_j [m/s] and positions [km].
+Steering vectors are frozen at the current iterate (SPEC §7 Decision), so with
+u = |q - q_k|^2 the rate is R_k = F_A(u) - F_B(u),
+F_X(u) = log2(1 + X gamma u^(-alpha/2)) (noise-normalised, u in km^2), and
+
+    R_k   >= F_A(u^n) + F_A'(u^n)(u - u^n) - F_B(e^s),   s <= ln L(q)
+    C_e,k <= F_A(e^s') - F_B(u^n) - F_B'(u^n)(u - u^n),   s' <= ln L_e(q)
+
+with L the tangent of |q - q_k|^2 at q^n, F_X(e^s) a log-sum-exp in s, and the
+propulsion power replaced by its upper bound P_ub (SPEC §3). The rates of slot
+0 are fixed by the measured position and do not appear.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from ..control.case_data import CaseData, Iterate
+from ..model.motion import propagate
+from ..model.power import g_tangent_at
+from ..model.rates import received_power
+from .base import LN2, Subproblem
+
+KM = 1000.0
+TINY = 1e-12  # floor on gains inside logarithms: F_X grows with X, so a floor keeps the bound valid
+
+
+def _f(X, gamma, u, alpha):
+    """F_X(u) - log2(sigma^2) = log2(1 + X gamma u^(-alpha/2)), and its derivative in u."""
+    snr = X * gamma * u ** (-alpha / 2.0)
+    return np.log2(1.0 + snr), -(alpha / 2.0) * snr / (u * (1.0 + snr) * LN2)
+
+
+class TrajectoryProblem(Subproblem):
+    """P4 over the horizon; shape key adds the distance form ("linear" | "squared")."""
+
+    stage = "P4"
+
+    def _build(self) -> None:
+        K, H = self.K, self.H
+        S = H - 1  # horizon slots whose rates depend on the trajectory
+        squared = self.shape.get("distance_form", "linear") == "squared"
+        self.v = cp.Variable((H, 3))  # [m/s]
+        self.pos = cp.Variable((H, 3))  # q_1 .. q_H [km]
+        err = cp.Variable((H, 3))  # q_{j+1} - q_B [km]
+        tau = cp.Variable(H, pos=True)  # epigraph of g's tangent (Lemma 1)
+        fly = cp.Variable(H)  # P_ub(v_j) / P_hover
+        p = self.par = {
+            "q0": cp.Parameter(3), "goal": cp.Parameter(3), "v_prev": cp.Parameter(3),
+            "tc": cp.Parameter(nonneg=True),  # t_c / 1000: km per (m/s)
+            "v_max": cp.Parameter(nonneg=True), "u_max": cp.Parameter(nonneg=True),
+            "dv_max": cp.Parameter(nonneg=True), "z_min": cp.Parameter(), "z_max": cp.Parameter(),
+            "g0": cp.Parameter(H), "g1": cp.Parameter((H, 2)),  # tau <= g0 + g1 . v_h
+            "c_ind": cp.Parameter(nonneg=True), "c_climb": cp.Parameter(nonneg=True),
+            "c_drag": cp.Parameter(nonneg=True), "fly_cap": cp.Parameter(H),
+            "w_dist": cp.Parameter(nonneg=True), "w_fly": cp.Parameter(nonneg=True),
+            "w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
+            "r_min": cp.Parameter(), "r_max": cp.Parameter(),
+        }
+        cons = [
+            self.pos[0] == p["q0"] + p["tc"] * self.v[0],
+            err == self.pos - np.ones((H, 1)) @ cp.reshape(p["goal"], (1, 3), order="C"),
+            cp.norm(self.v[0] - p["v_prev"]) <= p["dv_max"],
+            self.pos[:, 2] >= p["z_min"], self.pos[:, 2] <= p["z_max"],
+            cp.abs(self.v[:, 2]) <= p["u_max"],
+            tau <= p["g0"] + cp.sum(cp.multiply(p["g1"], self.v[:, :2]), axis=1),
+            fly <= p["fly_cap"],
+        ]
+        for j in range(H):
+            if j > 0:
+                cons += [self.pos[j] == self.pos[j - 1] + p["tc"] * self.v[j],
+                         cp.norm(self.v[j] - self.v[j - 1]) <= p["dv_max"]]
+            speed = cp.norm(self.v[j, :2])
+            cons += [speed <= p["v_max"],
+                     fly[j] >= p["c_ind"] * cp.power(tau[j], -0.5) + p["c_climb"] * self.v[j, 2]
+                     + p["c_drag"] * cp.power(speed, 3)]
+        dist = cp.sum_squares(err, axis=1) if squared else cp.norm(err, axis=1)
+        cost = p["w_dist"] * cp.sum(dist) + p["w_fly"] * cp.sum(fly)
+        if S > 0:
+            cost += self._rate_terms(cons, p, K, S)
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+
+    def _rate_terms(self, cons, p, K, S):
+        """Bounds of R_k and C_e,k for horizon slots 1..H-1 at positions pos[0..S-1]."""
+        p.update({
+            "slope_u": cp.Parameter((S, K), nonneg=True), "lin_u": cp.Parameter((S, K, 3)),
+            "k_u": cp.Parameter((S, K)), "lnB": cp.Parameter((S, K)),
+            "Lc_u": cp.Parameter((S, K, 3)), "L0_u": cp.Parameter((S, K)),
+            "half_a_u": cp.Parameter(nonneg=True), "half_a_e": cp.Parameter(nonneg=True),
+            "slope_e": cp.Parameter(S, nonneg=True), "lin_e": cp.Parameter((S, 3)),
+            "k_e": cp.Parameter(S), "lnA": cp.Parameter((S, K)),
+            "Lc_e": cp.Parameter((S, 3)), "L0_e": cp.Parameter(S),
+        })
+        s_u = cp.Variable((S, K))
+        s_e = cp.Variable(S)
+        Rv = cp.Variable((S, K))
+        Cv = cp.Variable((S, K))
+        sr = cp.Variable((S, K), nonneg=True)
+        sc = cp.Variable((S, K), nonneg=True)
+        for j in range(S):
+            x = self.pos[j]
+            sq = cp.sum_squares(x)
+            cons.append(s_e[j] <= cp.log(p["Lc_e"][j] @ x + p["L0_e"][j]))
+            for k in range(K):
+                cons += [
+                    s_u[j, k] <= cp.log(p["Lc_u"][j, k] @ x + p["L0_u"][j, k]),
+                    Rv[j, k] <= -p["slope_u"][j, k] * sq + p["lin_u"][j, k] @ x + p["k_u"][j, k]
+                    - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2,
+                    Cv[j, k] >= cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
+                    + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j],
+                ]
+        cons += [Rv + sr >= p["r_min"], Cv - sc <= p["r_max"]]
+        return p["w_sec"] * cp.sum(Cv - Rv) + p["slack"] * cp.sum(sr + sc)
+
+    def _set(self, it: Iterate, data: CaseData) -> None:
+        p, H = self.par, self.H
+        m = data.motion
+        P_h = data.hover_power_w
+        p["q0"].value = it.q[0] / KM
+        p["goal"].value = data.goal / KM
+        p["v_prev"].value = self.v_prev
+        p["tc"].value = m.slot_s / KM
+        p["v_max"].value = m.v_max_mps
+        p["u_max"].value = m.u_max_mps
+        p["dv_max"].value = m.a_max_mps2 * m.slot_s
+        p["z_min"].value = m.z_min_m / KM
+        p["z_max"].value = m.z_max_m / KM
+        g_n, grad = g_tangent_at(it.v[:, :2], data.propulsion.hover_speed)
+        p["g0"].value = g_n - np.sum(grad * it.v[:, :2], axis=1)
+        p["g1"].value = grad
+        p["c_ind"].value = data.propulsion.induced_coeff / P_h
+        p["c_climb"].value = data.propulsion.weight_n / P_h
+        p["c_drag"].value = data.propulsion.drag_coeff / P_h
+        p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
+        p["fly_cap"].value = (data.p_max_w - p_tx) / P_h
+        D = data.flight_distance / KM
+        p["w_dist"].value = data.w_distance / (D**2 if data.distance_form == "squared" else D)
+        p["w_fly"].value = data.w_flight
+        p["w_sec"].value = data.w_secrecy
+        p["slack"].value = data.slack_penalty
+        p["r_min"].value = data.r_min
+        p["r_max"].value = data.r_max
+        if H > 1:
+            self._set_rates(it, data)
+
+    def _set_rates(self, it: Iterate, data: CaseData) -> None:
+        """Tangent data of the rate bounds at the iterate's positions q_1 .. q_{H-1}."""
+        p, S = self.par, self.H - 1
+        xn = it.q[1:S + 1] / KM  # (S, 3)
+        users = data.users / KM
+        eve = data.eve / KM
+        W, M = it.W[1:S + 1], it.M[1:S + 1]
+        # Frozen steering at the iterate: a[j,k,r] = |hbar_k^H w_r|^2, b[j,k] = hbar_k^H M hbar_k.
+        hb = data.user_steering(it.q[1:S + 1])  # (S, K, N)
+        a = np.real(np.einsum("jka,jrab,jkb->jkr", hb, W, np.conj(hb)))
+        b = received_power(hb, M[:, None])
+        A = a.sum(axis=2) + b
+        B = A - np.einsum("jkk->jk", a)
+        gamma_u = data.channel.g0 * KM ** (-data.alpha_user) / data.sigma2
+        u_n = np.sum((xn[:, None, :] - users[None]) ** 2, axis=-1)  # (S, K)
+        fA, dA = _f(A, gamma_u, u_n, data.alpha_user)
+        slope = -dA
+        p["slope_u"].value = slope
+        p["lin_u"].value = 2.0 * slope[..., None] * users[None]
+        p["k_u"].value = fA + slope * u_n - slope * np.sum(users**2, axis=1)[None]
+        p["lnB"].value = np.log(np.maximum(B * gamma_u, TINY))
+        Lc = 2.0 * (xn[:, None, :] - users[None])
+        p["Lc_u"].value = Lc
+        p["L0_u"].value = u_n - np.sum(Lc * xn[:, None, :], axis=-1)
+        p["half_a_u"].value = data.alpha_user / 2.0
+        p["half_a_e"].value = data.alpha_eve / 2.0
+        # Eavesdropper: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M gbar.
+        gb = data.eve_steering(it.q[1:S + 1])  # (S, N)
+        ae = np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb)))
+        be = received_power(gb, M)
+        gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
+        ue_n = np.sum((xn - eve) ** 2, axis=-1)
+        fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve)
+        slope_e = -dB
+        p["slope_e"].value = slope_e
+        p["lin_e"].value = 2.0 * slope_e[:, None] * eve[None]
+        p["k_e"].value = slope_e * np.sum(eve**2) - slope_e * ue_n - fB
+        p["lnA"].value = np.log(np.maximum((ae + be[:, None]) * gamma_e, TINY))
+        Lce = 2.0 * (xn - eve)
+        p["Lc_e"].value = Lce
+        p["L0_e"].value = ue_n - np.sum(Lce * xn, axis=-1)
+
+    def step(self, it: Iterate, data: CaseData, v_prev=None):
+        """As Subproblem.step, with the velocity applied before the horizon (19d)."""
+        self.v_prev = np.asarray(v_prev if v_prev is not None else data.v_initial, dtype=float)
+        return super().step(it, data)
+
+    def _extract(self, it: Iterate, data: CaseData) -> Iterate:
+        new = it.copy()
+        new.v = np.asarray(self.v.value, dtype=float)
+        new.q = propagate(it.q[0], new.v, data.motion.slot_s)
+        return new
