@@ -57,10 +57,11 @@ def test_run_stores_results_and_prints_a_summary(tmp_path, scenario_file, use_ca
     assert (root / "scenario.toml").read_text() == scenario_to_toml(load_scenario(scenario_file))
     for case in cases:
         assert case.case_id in result.stdout
-    assert "mpc.horizon" in result.stdout
+    assert "horizon" in result.stdout and f"results in {root}\n" in result.stdout
     assert result.stdout.rstrip().endswith("4 cases: 4 ok")
     again = invoke("run", scenario_file, "--out", out, "--workers", workers)
-    assert again.exit_code == 0 and "(stored)" in again.stdout
+    assert again.exit_code == 0
+    assert again.stdout.rstrip().endswith("4 cases: 4 ok (4 marked * were stored by an earlier run)")
 
 
 def test_bad_scenario_exits_2_and_writes_nothing(tmp_path, use_case_fn):

@@ -8,6 +8,7 @@ Exit codes: 0 success, 2 bad input (one line on stderr, nothing written),
 from __future__ import annotations
 
 import math
+import re
 import traceback
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -94,16 +95,42 @@ def status_counts(statuses: Sequence[str]) -> str:
 # --------------------------------------------------------------------------- run
 
 
-SUMMARY_HEADERS = (
-    ("n_slots", "slots"), ("reached_goal", "goal"), ("final_distance_m", "final dist [m]"),
-    ("mean_secrecy_bps_hz", "mean secrecy [bps/Hz]"), ("mean_transmit_power_w", "mean tx power [W]"),
-    ("wall_s", "wall [s]"),
-)
+LABELS = {  # readable headers, units in brackets
+    "n_slots": "slots", "reached_goal": "goal", "final_distance_m": "final dist [m]",
+    "mean_secrecy_bps_hz": "mean secrecy [bps/Hz]", "mean_total_power_w": "mean total power [W]",
+    "mean_transmit_power_w": "mean tx power [W]", "energy_j": "energy [J]",
+    "wall_s": "wall [s]", "solver_s": "solver [s]",
+}
+SUMMARY_METRICS = ("n_slots", "reached_goal", "final_distance_m", "mean_secrecy_bps_hz",
+                   "mean_transmit_power_w", "wall_s")
+UNBROKEN = ("case_id", "method", "status")  # never wrapped
 
 
-def _column(table: Table, header: str, numeric: bool = False) -> None:
-    """Add a column that folds rather than truncates when the terminal is narrow."""
-    table.add_column(header, justify="right" if numeric else "left", overflow="fold")
+def build_table(title: str | None, names: Sequence[str], numeric: Sequence[bool],
+                rows: Sequence[Sequence[Text]]) -> Table:
+    """A rich table with readable headers, wrapped to the width of their values."""
+    table = Table(title=title)
+    for i, (name, is_number) in enumerate(zip(names, numeric)):
+        width = max((row[i].cell_len for row in rows), default=0)
+        table.add_column(Text(wrap_header(LABELS.get(name, name), width)),
+                         justify="right" if is_number else "left",
+                         no_wrap=name in UNBROKEN, overflow="fold")
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+def wrap_header(label: str, width: int) -> str:
+    """Break a header after spaces and dots so it is about ``width`` wide."""
+    pieces = [p for p in re.split(r"(?<=[. ])", label) if p]
+    width = max(width, 4, *(len(p.strip()) for p in pieces))
+    lines, line = [], ""
+    for piece in pieces:
+        if line and len((line + piece).rstrip()) > width:
+            lines.append(line.rstrip())
+            line = ""
+        line += piece
+    return "\n".join([*lines, line.rstrip()])
 
 
 def summary_table(rows: Sequence[Mapping], title: str | None = None) -> Table:
@@ -112,31 +139,26 @@ def summary_table(rows: Sequence[Mapping], title: str | None = None) -> Table:
     Cases stored by an earlier run are marked with ``*`` after their id.
     """
     swept_keys = list(rows[0]["swept"]) if rows else []
-    table = Table(title=title)
-    for header, numeric in (("case_id", False), ("method", False), ("seed", True)):
-        _column(table, header, numeric)
-    for key in swept_keys:
-        _column(table, key, numeric=True)
-    _column(table, "status")
-    for _, header in SUMMARY_HEADERS:
-        _column(table, header, numeric=True)
+    names = ["case_id", "method", "seed", *swept_keys, "status", *SUMMARY_METRICS]
+    numeric = [False, False, True, *[True] * len(swept_keys), False, *[True] * len(SUMMARY_METRICS)]
+    cells = []
     for row in rows:
         case_id = row["case_id"] + ("*" if row.get("resumed") else "")
-        cells = [Text(case_id), Text(row["method"]), Text(str(row["seed"]))]
-        cells += [Text(format_cell(row["swept"].get(key))) for key in swept_keys]
-        cells.append(status_text(row["status"]))
-        cells += [Text(format_cell(row[name])) for name, _ in SUMMARY_HEADERS]
-        table.add_row(*cells)
-    return table
+        line = [Text(case_id), Text(row["method"]), Text(str(row["seed"]))]
+        line += [Text(format_cell(row["swept"].get(key))) for key in swept_keys]
+        line.append(status_text(row["status"]))
+        line += [Text(format_cell(row[name])) for name in SUMMARY_METRICS]
+        cells.append(line)
+    return build_table(title, names, numeric, cells)
 
 
 def print_table(table: Table) -> None:
-    """Print a table on stdout; when stdout is not a terminal, never squash it."""
+    """Print a table on stdout; when stdout is not a terminal, at full width."""
     from uavsec_cli import cli
 
     console = cli.stdout_console()
     if not console.is_terminal:
-        needed = console.measure(table).maximum
+        needed = console.measure(table, options=console.options.update(width=10_000)).maximum
         if needed > console.width:
             console = Console(highlight=False, width=needed)
     console.print(table)
@@ -211,8 +233,8 @@ def run(
     resumed = sum(bool(r.get("resumed")) for r in rows)
     if resumed:
         line += f" ({resumed} marked * were stored by an earlier run)"
-    cli.stdout_console().print(f"results in {root}", markup=False)
-    cli.stdout_console().print(line, markup=False)
+    cli.stdout_console().print(f"results in {root}", markup=False, soft_wrap=True)
+    cli.stdout_console().print(line, markup=False, soft_wrap=True)
 
 
 # --------------------------------------------------------------------------- show
@@ -220,14 +242,11 @@ def run(
 
 def _cases_table(frame, title: str) -> Table:
     """A rich table of the stored ``cases`` rows, every column."""
-    table = Table(title=title)
-    for name in frame.columns:
-        _column(table, name, numeric=frame[name].dtype.kind in "fiub")
-    for record in frame.to_dict("records"):
-        cells = [status_text(v) if k == "status" else Text(format_cell(_plain(v)))
-                 for k, v in record.items()]
-        table.add_row(*cells)
-    return table
+    names = list(frame.columns)
+    numeric = [frame[name].dtype.kind in "fiub" for name in names]
+    cells = [[status_text(v) if k == "status" else Text(format_cell(_plain(v)))
+              for k, v in record.items()] for record in frame.to_dict("records")]
+    return build_table(title, names, numeric, cells)
 
 
 def _in_run_order(frame, manifest: Mapping):
@@ -261,4 +280,4 @@ def show(
     expected = manifest.get("n_cases")
     if expected is not None and expected != len(frame):
         line += f" (of {expected} in the scenario; run it again to complete)"
-    cli.stdout_console().print(line, markup=False)
+    cli.stdout_console().print(line, markup=False, soft_wrap=True)

@@ -94,8 +94,14 @@ def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
 
 
 def _ignore_sigint() -> None:
-    """Pool initializer: Ctrl-C is the parent's business; it stops the workers."""
+    """Pool initializer: Ctrl-C is the parent's business; it stops the workers.
+
+    SIGINT is blocked as well as ignored: a solver that installs its own
+    Ctrl-C handler while it runs (Clarabel does) would otherwise abort on the
+    terminal's Ctrl-C and hand back a spurious "failed" case.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
 @contextmanager
@@ -189,6 +195,11 @@ class _RichProgress:
         """Advance the cases bar."""
         self.progress.advance(self.cases_task)
 
+    def finish(self) -> None:
+        """Hide the slot bar once no case is running."""
+        if self.slot_task is not None:
+            self.progress.update(self.slot_task, visible=False)
+
 
 @contextmanager
 def _reporter(enabled: bool, n_cases: int, n_skipped: int, inline: bool):
@@ -203,7 +214,11 @@ def _reporter(enabled: bool, n_cases: int, n_skipped: int, inline: bool):
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=Console(stderr=True)) as progress:
-        yield _RichProgress(progress, n_cases, n_skipped, inline)
+        reporter = _RichProgress(progress, n_cases, n_skipped, inline)
+        try:
+            yield reporter
+        finally:
+            reporter.finish()
 
 
 # --------------------------------------------------------------------------- sweep

@@ -12,8 +12,8 @@ from ..records import CaseResult
 from ..scenario.schema import Case
 from .alternating import subproblems_for
 from .case_data import case_data
-from .disturbance import true_disturbance
-from .flight import fly_mpc
+from .disturbance import forecast_disturbance, true_disturbance
+from .flight import fly_mpc, fly_open_loop, plan_bcd
 from .metrics import case_row, slot_rows
 
 
@@ -25,11 +25,19 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     swept = dict(case.swept)
     flown, final_q, log = [], data.start.copy(), ""
     try:
-        problems = subproblems_for(data, data.horizon_slots, reuse=case.scenario.solver.reuse)
+        reuse = case.scenario.solver.reuse
         if case.method == "online_mpc":
-            flown, final_q = fly_mpc(data, d, problems, on_slot)
-        else:
-            raise NotImplementedError(f"method {case.method!r} is not implemented yet")
+            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse), on_slot)
+        elif case.method == "offline_mpc":
+            forecast = forecast_disturbance(case.scenario.disturbance, data.motion.slot_s, d)
+            plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse), on_slot)
+            flown, final_q = fly_open_loop(plan, data, d)
+        elif case.method == "bcd":
+            slots = case.scenario.bcd.slots
+            plan = plan_bcd(data, subproblems_for(data, slots, reuse), slots, on_slot=on_slot)
+            flown, final_q = fly_open_loop(plan, data, d)
+        else:  # the loader rejects other names
+            raise ValueError(f"unknown method {case.method!r}")
     except Exception:  # recorded, so that a sweep never dies on one case
         log = traceback.format_exc()
     slots, users, iterations = [], [], []
@@ -41,5 +49,5 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
         if s.failures:
             log += f"slot {i}: solver failures: {'; '.join(s.failures)}\n"
     crow = case_row(case.case_id, case.method, case.seed, swept, slots, final_q, data,
-                    time.perf_counter() - t0, failed=bool(log) and not flown or "Traceback" in log)
+                    time.perf_counter() - t0, failed="Traceback" in log)
     return CaseResult(case=crow, slots=slots, users=users, iterations=iterations, log=log)

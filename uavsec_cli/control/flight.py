@@ -12,6 +12,9 @@ from .alternating import Subproblems, alternate
 from .case_data import CaseData, Iterate, rank1_gap, rank_one_vector
 from .initial import initial_iterate, shifted
 
+BCD_MAX_ROUNDS = 30  # cap on BCD rounds "to convergence"
+BCD_CONVERGENCE = 1e-4  # BCD stops when a round lowers Phi by less than this fraction
+
 
 @dataclass
 class FlownSlot:
@@ -63,6 +66,36 @@ def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
         if on_slot is not None:
             on_slot(i + 1, data.max_slots)
     return flown, q
+
+
+def plan_bcd(data: CaseData, problems: Subproblems, slots: int, max_rounds: int = BCD_MAX_ROUNDS,
+             on_slot: Callable[[int, int], None] | None = None) -> list[FlownSlot]:
+    """The conventional BCD benchmark: one alternating optimisation over the whole flight.
+
+    Runs P4/P5.2/P6.1 to convergence over ``slots`` slots from q_A with no
+    disturbance, then keeps the plan up to its planned arrival at q_B. Planning
+    time and iteration records are attributed to slot 0.
+    """
+    t0 = time.perf_counter()
+    out = alternate(initial_iterate(data.start, data, slots), data, problems, data.v_initial,
+                    max_rounds, converge_tol=BCD_CONVERGENCE)
+    it = out.iterate
+    planned = []
+    for j in range(slots):
+        if np.linalg.norm(it.q[j] - data.goal) <= data.goal_tolerance_m:
+            break
+        v, w, m, gaps = applied(it, j)
+        planned.append(FlownSlot(q=it.q[j].copy(), v=v, d=np.zeros(3), w=w, m=m, gaps=gaps))
+    if planned:
+        rounds = max(r["iteration"] for r in out.records)
+        planned[0].step_wall_s = time.perf_counter() - t0
+        planned[0].solver_s = out.solver_s
+        planned[0].inner_iterations = rounds
+        planned[0].iterations = out.records
+        planned[0].failures = out.failures
+    if on_slot is not None:
+        on_slot(1, 1)
+    return planned
 
 
 def fly_open_loop(plan: list[FlownSlot], data: CaseData, disturbance: np.ndarray,

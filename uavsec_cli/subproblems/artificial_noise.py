@@ -51,15 +51,18 @@ class ArtificialNoiseProblem(Subproblem):
             "r_max": cp.Parameter(),
         }
         cons, cost = [], 0
+        self.rate_lb, self.eve_ub = [], []  # the bounds' right-hand sides, kept for tests
         for j in range(H):
             Mj, Z = self.M[j], self.Z[j]
             trM = cp.real(cp.trace(Mj))
+            self.rate_lb.append(cp.log(p["c"][j] + Z[:K]) / LN2
+                                - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j])
+            self.eve_ub.append(p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2)
             cons += [
                 Mj >> 0,
                 Z == cp.real(p["A"][j] @ cp.vec(Mj, order="F")),
-                self.Rv[j] <= cp.log(p["c"][j] + Z[:K]) / LN2
-                - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j],
-                self.Cv[j] >= p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2,
+                self.Rv[j] <= self.rate_lb[j],
+                self.Cv[j] >= self.eve_ub[j],
                 trM >= p["an_min"],
                 trM <= p["budget"][j],
             ]

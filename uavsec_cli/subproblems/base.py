@@ -8,15 +8,16 @@ before every solve, as MATLAB CVX does: the honest baseline for benchmarks.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 
 LN2 = float(np.log(2.0))
-# Ordered attempts: Clarabel at default tolerances, Clarabel relaxed, then SCS.
+# Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, then SCS.
 ATTEMPTS = (
-    ("CLARABEL", {}),
+    ("CLARABEL", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}),
     ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
                   "max_iter": 400, "static_regularization_constant": 1e-7}),
     ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}),
@@ -49,7 +50,9 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
     statuses = []
     for solver, opts in attempts:
         try:
-            problem.solve(solver=solver, warm_start=True, **opts)
+            with warnings.catch_warnings():  # the status is recorded; the warning adds nothing
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=solver, warm_start=True, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
             statuses.append(f"{solver}:{type(exc).__name__}")
             continue

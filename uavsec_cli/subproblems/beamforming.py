@@ -73,6 +73,7 @@ class BeamformingProblem(Subproblem):
             "r_max": cp.Parameter(),
         }
         cons, cost = [], 0
+        self.rate_lb, self.eve_ub = [], []  # the bounds' right-hand sides, kept for tests
         for j in range(H):
             tr = cp.hstack([cp.real(cp.trace(w)) for w in self.W[j]])
             Y = cp.vstack([self.Z[j][r][:K] for r in range(K)])  # Y[r, k]
@@ -83,12 +84,10 @@ class BeamformingProblem(Subproblem):
             for r in range(K):
                 cons += [self.W[j][r] >> 0,
                          self.Z[j][r] == cp.real(p["A"][j] @ cp.vec(self.W[j][r], order="F"))]
-            cons += [
-                self.Rv[j] <= cp.log(total + p["b1"][j]) / LN2
-                - cp.multiply(p["invI"][j], total - own) + p["kapI"][j],
-                self.Cv[j] >= cp.multiply(p["invE"][j], eve) + p["kapE"][j],
-                cp.sum(tr) <= p["budget"][j],
-            ]
+            self.rate_lb.append(cp.log(total + p["b1"][j]) / LN2
+                                - cp.multiply(p["invI"][j], total - own) + p["kapI"][j])
+            self.eve_ub.append(cp.multiply(p["invE"][j], eve) + p["kapE"][j])
+            cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], cp.sum(tr) <= p["budget"][j]]
             cost += p["w_tx"] * cp.sum(tr) - cp.sum(rank_lin)
         cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
         cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)

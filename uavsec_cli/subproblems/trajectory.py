@@ -86,9 +86,9 @@ class TrajectoryProblem(Subproblem):
     def _rate_terms(self, cons, p, K, S):
         """Bounds of R_k and C_e,k for horizon slots 1..H-1 at positions pos[0..S-1]."""
         p.update({
-            "slope_u": cp.Parameter((S, K), nonneg=True), "lin_u": cp.Parameter((S, K, 3)),
+            "slope_u": cp.Parameter((S, K), nonneg=True), "lin_u": cp.Parameter((S * K, 3)),
             "k_u": cp.Parameter((S, K)), "lnB": cp.Parameter((S, K)),
-            "Lc_u": cp.Parameter((S, K, 3)), "L0_u": cp.Parameter((S, K)),
+            "Lc_u": cp.Parameter((S * K, 3)), "L0_u": cp.Parameter((S, K)),
             "half_a_u": cp.Parameter(nonneg=True), "half_a_e": cp.Parameter(nonneg=True),
             "slope_e": cp.Parameter(S, nonneg=True), "lin_e": cp.Parameter((S, 3)),
             "k_e": cp.Parameter(S), "lnA": cp.Parameter((S, K)),
@@ -100,17 +100,25 @@ class TrajectoryProblem(Subproblem):
         Cv = cp.Variable((S, K))
         sr = cp.Variable((S, K), nonneg=True)
         sc = cp.Variable((S, K), nonneg=True)
+        self.s_u, self.s_e = s_u, s_e
+        # The bounds' right-hand sides [j][k], kept for tests: R_k >= rate_lb, C_e,k <= eve_ub.
+        self.rate_lb = [[None] * K for _ in range(S)]
+        self.eve_ub = [[None] * K for _ in range(S)]
         for j in range(S):
             x = self.pos[j]
             sq = cp.sum_squares(x)
             cons.append(s_e[j] <= cp.log(p["Lc_e"][j] @ x + p["L0_e"][j]))
             for k in range(K):
+                self.rate_lb[j][k] = (
+                    -p["slope_u"][j, k] * sq + p["lin_u"][j * K + k] @ x + p["k_u"][j, k]
+                    - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2)
+                self.eve_ub[j][k] = (
+                    cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
+                    + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j])
                 cons += [
-                    s_u[j, k] <= cp.log(p["Lc_u"][j, k] @ x + p["L0_u"][j, k]),
-                    Rv[j, k] <= -p["slope_u"][j, k] * sq + p["lin_u"][j, k] @ x + p["k_u"][j, k]
-                    - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2,
-                    Cv[j, k] >= cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
-                    + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j],
+                    s_u[j, k] <= cp.log(p["Lc_u"][j * K + k] @ x + p["L0_u"][j, k]),
+                    Rv[j, k] <= self.rate_lb[j][k],
+                    Cv[j, k] >= self.eve_ub[j][k],
                 ]
         cons += [Rv + sr >= p["r_min"], Cv - sc <= p["r_max"]]
         return p["w_sec"] * cp.sum(Cv - Rv) + p["slack"] * cp.sum(sr + sc)
@@ -164,11 +172,11 @@ class TrajectoryProblem(Subproblem):
         fA, dA = _f(A, gamma_u, u_n, data.alpha_user)
         slope = -dA
         p["slope_u"].value = slope
-        p["lin_u"].value = 2.0 * slope[..., None] * users[None]
+        p["lin_u"].value = (2.0 * slope[..., None] * users[None]).reshape(-1, 3)
         p["k_u"].value = fA + slope * u_n - slope * np.sum(users**2, axis=1)[None]
         p["lnB"].value = np.log(np.maximum(B * gamma_u, TINY))
         Lc = 2.0 * (xn[:, None, :] - users[None])
-        p["Lc_u"].value = Lc
+        p["Lc_u"].value = Lc.reshape(-1, 3)
         p["L0_u"].value = u_n - np.sum(Lc * xn[:, None, :], axis=-1)
         p["half_a_u"].value = data.alpha_user / 2.0
         p["half_a_e"].value = data.alpha_eve / 2.0
