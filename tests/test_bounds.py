@@ -280,7 +280,7 @@ def assign_p4(s: Setup, it, x_km):
     for j in range(S):
         assert cp.log(p["Lc_e"][j] @ s.p4.pos[j] + p["L0_e"][j]).value == pytest.approx(np.log(Le[j]), abs=1e-9)
         for k in range(d.K):
-            got = cp.log(p["Lc_u"][j, k] @ s.p4.pos[j] + p["L0_u"][j, k]).value
+            got = cp.log(p["Lc_u"][j * d.K + k] @ s.p4.pos[j] + p["L0_u"][j, k]).value
             assert got == pytest.approx(np.log(Lu[j, k]), abs=1e-9)
     return True
 

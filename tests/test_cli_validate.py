@@ -76,7 +76,6 @@ BAD_INPUTS = [
     ("z-min-negative", "[limits]\nz_min_m = -1.0", "limits.z_min_m", ">= 0"),
     ("start-below-band", "[uav]\nstart_m = [0, 0, 450]", "uav.start_m", "altitude 450.0"),
     ("goal-above-band", "[uav]\ngoal_m = [3000, 0, 950]", "uav.goal_m", "altitude 950.0"),
-    ("start-equals-goal", "[uav]\ngoal_m = [0, 0, 700]", "uav.goal_m", "must differ from uav.start_m"),
     ("vector-length", "[uav]\nstart_m = [0, 0]", "uav.start_m", "list of 3 numbers"),
     ("vector-not-list", "[uav]\ninitial_velocity_mps = 3", "uav.initial_velocity_mps", "list of 3 numbers"),
     ("axis-length", "[uav]\narray_axis = [1, 0]", "uav.array_axis", "list of 3 numbers"),

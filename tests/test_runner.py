@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -238,3 +239,24 @@ def test_sigint_stops_a_pool_run_which_then_resumes_identically(tmp_path):
     sweep(out, recorder)
     assert sorted(recorder.ids) == sorted({c.case_id for c in make_cases(make_scenario())} - done)
     assert_same_tables(tmp_path / "ref" / "t", root)
+
+
+def test_sigint_guard_blocks_the_signal_in_new_threads_and_still_interrupts():
+    def blocked() -> bool:
+        return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
+    from uavsec_cli.sigint import sigint_to_main
+
+    assert not blocked()
+    with sigint_to_main():
+        assert blocked()
+        seen = []
+        thread = threading.Thread(target=lambda: seen.append(blocked()))
+        thread.start()
+        thread.join()
+        assert seen == [True]  # a C-level handler installed by a solver never runs
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(200):
+                time.sleep(0.01)
+    assert not blocked()

@@ -206,6 +206,14 @@ def run(
                                         "(default: skip them, so a rerun resumes).")] = False,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
+    from uavsec_cli.sigint import sigint_to_main
+
+    with sigint_to_main():  # first, so that every thread started later blocks SIGINT
+        _run(scenario, out, workers, force)
+
+
+def _run(scenario: Path, out: Path, workers: int, force: bool) -> None:
+    """The body of :func:`run`."""
     from uavsec_cli import cli, store
     from uavsec_cli.runner import run_sweep
 

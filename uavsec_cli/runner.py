@@ -28,6 +28,7 @@ from uavsec_cli.records import CaseResult
 from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
 
 CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
+WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C [s]
 SUMMARY_COLUMNS = (
     "case_id", "method", "seed", "status", "n_slots", "reached_goal", "final_distance_m",
     "mean_secrecy_bps_hz", "mean_transmit_power_w", "wall_s",
@@ -146,8 +147,8 @@ def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int) -> Iterator
         with _sigint_ignored():
             futures = [pool.submit(execute_case, case_fn, case, swept) for case in cases]
         pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        while pending:  # a timed wait, so a KeyboardInterrupt raised from another thread lands
+            done, pending = wait(pending, timeout=WAIT_S, return_when=FIRST_COMPLETED)
             for fut in sorted(done, key=futures.index):
                 yield fut.result()
     except BaseException:

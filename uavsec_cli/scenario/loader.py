@@ -522,8 +522,6 @@ def _check_consistency(s: Scenario) -> None:
                 f"uav.{key}",
                 f"altitude {z!r} must lie in [limits.z_min_m, limits.z_max_m] = [{z_min!r}, {z_max!r}]",
             )
-    if s.uav.start_m == s.uav.goal_m:
-        raise _error("uav.goal_m", "must differ from uav.start_m (distances are normalised by |q_A - q_B|)")
 
 
 # --------------------------------------------------------------------------

@@ -16,11 +16,16 @@ import numpy as np
 
 LN2 = float(np.log(2.0))
 # Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, then SCS.
+# cvxpy keeps one Clarabel solver per problem and carries its settings over
+# from solve to solve, so every attempt sets every key it changes: a relaxed
+# retry must not leak into the next case's solves (results must not depend on
+# which cases a worker ran before). SCS runs cold for the same reason.
 ATTEMPTS = (
-    ("CLARABEL", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}),
+    ("CLARABEL", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7,
+                  "max_iter": 200, "static_regularization_constant": 1e-8}, True),
     ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
-                  "max_iter": 400, "static_regularization_constant": 1e-7}),
-    ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}),
+                  "max_iter": 400, "static_regularization_constant": 1e-7}, True),
+    ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}, False),
 )
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
 
@@ -48,11 +53,11 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
     """
     solver_s = 0.0
     statuses = []
-    for solver, opts in attempts:
+    for solver, opts, warm in attempts:
         try:
             with warnings.catch_warnings():  # the status is recorded; the warning adds nothing
                 warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=solver, warm_start=True, **opts)
+                problem.solve(solver=solver, warm_start=warm, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
             statuses.append(f"{solver}:{type(exc).__name__}")
             continue

@@ -163,8 +163,9 @@ class TrajectoryProblem(Subproblem):
         W, M = it.W[1:S + 1], it.M[1:S + 1]
         # Frozen steering at the iterate: a[j,k,r] = |hbar_k^H w_r|^2, b[j,k] = hbar_k^H M hbar_k.
         hb = data.user_steering(it.q[1:S + 1])  # (S, K, N)
-        a = np.real(np.einsum("jka,jrab,jkb->jkr", hb, W, np.conj(hb)))
-        b = received_power(hb, M[:, None])
+        # Clipped at 0: round-off in a PSD iterate must not flip the sign of a slope.
+        a = np.maximum(np.real(np.einsum("jka,jrab,jkb->jkr", hb, W, np.conj(hb))), 0.0)
+        b = np.maximum(received_power(hb, M[:, None]), 0.0)
         A = a.sum(axis=2) + b
         B = A - np.einsum("jkk->jk", a)
         gamma_u = data.channel.g0 * KM ** (-data.alpha_user) / data.sigma2
@@ -182,8 +183,8 @@ class TrajectoryProblem(Subproblem):
         p["half_a_e"].value = data.alpha_eve / 2.0
         # Eavesdropper: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M gbar.
         gb = data.eve_steering(it.q[1:S + 1])  # (S, N)
-        ae = np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb)))
-        be = received_power(gb, M)
+        ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
+        be = np.maximum(received_power(gb, M), 0.0)
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
         ue_n = np.sum((xn - eve) ** 2, axis=-1)
         fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve)
