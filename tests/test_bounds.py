@@ -27,7 +27,7 @@ from uavsec_cli.model.rates import rates_matrices
 from uavsec_cli.scenario.schema import MPC, UAV, Channel, Eavesdropper, Scenario, User
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
-from uavsec_cli.subproblems.trajectory import TrajectoryProblem
+from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
 KM = 1000.0
 EXAMPLES = int(os.environ.get("UAVSEC_BOUND_EXAMPLES", "40"))  # raise to hunt harder
@@ -140,19 +140,16 @@ def test_all_problems_are_dpp(setup):
 
 
 def assign_p5(s: Setup, it, W):
-    """Set W_{j,k} and the auxiliary traces Z[j][r] = [Tr(H_jk W_jr)]_k ++ [Tr(G_j W_jr)]."""
-    for j in range(s.H):
-        for r in range(s.data.K):
-            s.p5.W[j][r].value = herm(W[j, r])
-            s.p5.Z[j][r].value = traces(s.data, it.q[j], W[j, r])
+    """Load W into P5.2's variables (the code's own trace map)."""
+    s.p5.load_point(np.array([[herm(W[j, r]) for r in range(s.data.K)] for j in range(s.H)]))
 
 
-def check_p5_aux_consistent(s: Setup):
-    """The code's equality constraint Z = Re(A vec_F(W)) holds for the values set from the model."""
+def check_p5_aux_consistent(s: Setup, it, W):
+    """The code's traces Z[j][r] equal [Tr(H_jk W_jr)]_k ++ [Tr(G_j W_jr)] from the model."""
     for j in range(s.H):
         for r in range(s.data.K):
-            expr = cp.real(s.p5.par["A"][j] @ cp.vec(s.p5.W[j][r], order="F"))
-            np.testing.assert_allclose(expr.value, s.p5.Z[j][r].value, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(s.p5.Z[j][r].value, traces(s.data, it.q[j], W[j, r]),
+                                       rtol=1e-9, atol=1e-9)
 
 
 @FAST
@@ -166,14 +163,14 @@ def test_p5_bounds_hold_and_are_tight(setup, seed, t, scale):
     W = np.array([[t * it.W[j, k] + (1 - t) * random_psd(rng, d.N, scale * rng.uniform(0.1, 1.0))
                    for k in range(d.K)] for j in range(s.H)])
     assign_p5(s, it, W)
-    check_p5_aux_consistent(s)
+    check_p5_aux_consistent(s, it, W)
     for j in range(s.H):
         R, C = exact(d, it.q[j], W[j], it.M[j])
         check_bound(s.p5.rate_lb[j].value, R)
         check_bound(s.p5.eve_ub[j].value, C, upper=True)
     # tight at W = W^n
     assign_p5(s, it, it.W)
-    check_p5_aux_consistent(s)
+    check_p5_aux_consistent(s, it, it.W)
     for j in range(s.H):
         R, C = exact(d, it.q[j], it.W[j], it.M[j])
         np.testing.assert_allclose(s.p5.rate_lb[j].value, R, rtol=1e-9, atol=1e-10)
@@ -199,14 +196,18 @@ def test_rank_one_dc_term(setup, seed):
                 exact_pen = tr - np.linalg.eigvalsh(Y)[-1]
                 lin = np.real(np.conj(u[j, k]) @ Y @ u[j, k])
                 assert exact_pen <= tr - lin + 1e-12 * max(1.0, tr)
-                # the code's linear term Re(U_row . vec_F(Y)) = delta u^H Y u
-                code = np.real(s.p5.par["U"][j].value[k] @ Y.flatten(order="F"))
+                # the code's linear term evaluated at W_{j,k} = Y is delta u^H Y u
+                W = it.W.copy()
+                W[j, k] = Y
+                s.p5.load_point(W)
+                code = s.p5.rank_lin[j].value[k]
                 assert code == pytest.approx(d.rank1_penalty * lin, rel=1e-9, abs=1e-14)
             Wn = it.W[j, k]
             assert np.real(np.trace(Wn)) - np.linalg.eigvalsh(Wn)[-1] == pytest.approx(
                 np.real(np.trace(Wn) - np.conj(u[j, k]) @ Wn @ u[j, k]), abs=1e-10)
         Mn = it.M[j]
-        code = np.real(s.p6.par["U"][j].value @ Mn.flatten(order="F"))
+        s.p6.load_point(it.M)
+        code = float(s.p6.rank_lin[j].value)
         assert code == pytest.approx(d.rank1_penalty * np.linalg.eigvalsh(Mn)[-1], rel=1e-9, abs=1e-14)
 
 
@@ -214,11 +215,10 @@ def test_rank_one_dc_term(setup, seed):
 
 
 def assign_p6(s: Setup, it, M):
+    """Load M into P6.1's variables and check the code's traces against the model."""
+    s.p6.load_point(np.array([herm(M[j]) for j in range(s.H)]))
     for j in range(s.H):
-        s.p6.M[j].value = herm(M[j])
-        s.p6.Z[j].value = traces(s.data, it.q[j], M[j])
-        expr = cp.real(s.p6.par["A"][j] @ cp.vec(s.p6.M[j], order="F"))
-        np.testing.assert_allclose(expr.value, s.p6.Z[j].value, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(s.p6.Z[j].value, traces(s.data, it.q[j], M[j]), rtol=1e-9, atol=1e-9)
 
 
 @FAST
@@ -374,11 +374,12 @@ def test_p4_fly_epigraph_parameters_match_power_upper_bound(setup, seed):
     p = s.p4.par
     rng = np.random.default_rng(seed + 4)
     v = it.v + rng.uniform(-20.0, 20.0, it.v.shape)
-    tau = p["g0"].value + np.sum(p["g1"].value * v[:, :2], axis=1)
+    u = v / SPEED  # P4's velocity variable is in units of SPEED m/s
+    tau = p["g0"].value + np.sum(p["g1"].value * u[:, :2], axis=1)
     ub = power_upper_bound(v, it.v, d.propulsion)
     ok = tau > 0  # elsewhere no tau is feasible, and the model's bound is +inf
     assert np.all(np.isinf(ub[~ok]))
-    fly = (p["c_ind"].value * np.abs(tau) ** -0.5 + p["c_climb"].value * v[:, 2]
-           + p["c_drag"].value * np.linalg.norm(v[:, :2], axis=1) ** 3) * d.hover_power_w
+    fly = (p["c_ind"].value * np.abs(tau) ** -0.5 + p["c_climb"].value * u[:, 2]
+           + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3) * d.hover_power_w
     np.testing.assert_allclose(fly[ok], ub[ok], rtol=1e-10)
     assert np.all(fly[ok] >= propulsion_power(v, d.propulsion)[ok] - 1e-9)

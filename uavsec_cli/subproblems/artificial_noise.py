@@ -17,7 +17,8 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, principal
-from .base import LN2, Subproblem, hermitian_rows
+from .base import (LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+                   real_psd_variable, real_rows)
 from .beamforming import _traces, normalised_channels, transmit_budget
 
 
@@ -28,15 +29,19 @@ class ArtificialNoiseProblem(Subproblem):
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
-        self.M = [cp.Variable((N, N), hermitian=True, name=f"M{j}") for j in range(H)]
+        self.M, cons = [], []  # M[j]: real 2N x 2N embedding of M_j
+        for j in range(H):
+            X, structure = real_psd_variable(N, name=f"M{j}")
+            self.M.append(X)
+            cons += structure
         self.Z = [cp.Variable(K + 1) for _ in range(H)]  # Tr(H_k M), then Tr(G M)
         self.Rv = cp.Variable((H, K))
         self.Cv = cp.Variable((H, K))
         self.sr = cp.Variable((H, K), nonneg=True)
         self.sc = cp.Variable((H, K), nonneg=True)
         p = self.par = {
-            "A": [cp.Parameter((K + 1, N * N), complex=True) for _ in range(H)],
-            "U": [cp.Parameter(N * N, complex=True) for _ in range(H)],
+            "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
+            "U": cp.Parameter((H, 2 * N * N)),  # real_rows of delta u_j u_j^H
             "c": cp.Parameter((H, K)),  # sum_r Tr(H_k W_r) + 1
             "invI": cp.Parameter((H, K), nonneg=True),
             "kapI": cp.Parameter((H, K)),
@@ -50,23 +55,25 @@ class ArtificialNoiseProblem(Subproblem):
             "r_min": cp.Parameter(),
             "r_max": cp.Parameter(),
         }
-        cons, cost = [], 0
-        self.rate_lb, self.eve_ub = [], []  # the bounds' right-hand sides, kept for tests
+        cost = 0
+        # The bounds' right-hand sides and the rank term's linear part, kept for tests.
+        self.rate_lb, self.eve_ub, self.rank_lin = [], [], []
         for j in range(H):
             Mj, Z = self.M[j], self.Z[j]
-            trM = cp.real(cp.trace(Mj))
+            trM = cp.trace(Mj[:N, :N])
+            left = real_left_block(Mj, N)
+            self.rank_lin.append(p["U"][j] @ left)
             self.rate_lb.append(cp.log(p["c"][j] + Z[:K]) / LN2
                                 - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j])
             self.eve_ub.append(p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2)
             cons += [
-                Mj >> 0,
-                Z == cp.real(p["A"][j] @ cp.vec(Mj, order="F")),
+                Z == p["A"][j * (K + 1):(j + 1) * (K + 1)] @ left,
                 self.Rv[j] <= self.rate_lb[j],
                 self.Cv[j] >= self.eve_ub[j],
                 trM >= p["an_min"],
                 trM <= p["budget"][j],
             ]
-            cost += p["w_tx"] * trM - cp.real(p["U"][j] @ cp.vec(Mj, order="F"))
+            cost += p["w_tx"] * trM - self.rank_lin[j]
         cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
         cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
         self.problem = cp.Problem(cp.Minimize(cost), cons)
@@ -84,11 +91,8 @@ class ArtificialNoiseProblem(Subproblem):
         En = e + f[:, None] + 1.0
         u, _ = principal(it.M)  # (H, N)
         U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
-        A = hermitian_rows(np.concatenate([Hk, G[:, None]], axis=1))
-        Urows = hermitian_rows(U)
-        for j in range(H):
-            p["A"][j].value = A[j]
-            p["U"][j].value = Urows[j]
+        p["A"].value = real_rows(np.concatenate([Hk, G[:, None]], axis=1)).reshape(H * (self.K + 1), -1)
+        p["U"].value = real_rows(U)
         p["c"].value = c
         p["invI"].value = 1.0 / (In * LN2)
         p["kapI"].value = -(c - own) / (In * LN2) - np.log2(In) + 1.0 / LN2
@@ -105,6 +109,13 @@ class ArtificialNoiseProblem(Subproblem):
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
-        M = np.array([m.value for m in self.M])
-        new.M = 0.5 * (M + np.conj(np.swapaxes(M, -1, -2)))
+        new.M = hermitian_value(np.array([m.value for m in self.M]))
         return new
+
+    def load_point(self, M: np.ndarray) -> None:
+        """Assign M (H, N, N) and its traces to the variables, to evaluate the bounds there."""
+        N, K = self.N, self.K
+        for j in range(self.H):
+            X = real_embedding(M[j])
+            self.M[j].value = X
+            self.Z[j].value = self.par["A"].value[j * (K + 1):(j + 1) * (K + 1)] @ X[:, :N].flatten(order="F")

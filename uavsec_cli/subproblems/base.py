@@ -22,9 +22,9 @@ LN2 = float(np.log(2.0))
 # which cases a worker ran before). SCS runs cold for the same reason.
 ATTEMPTS = (
     ("CLARABEL", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7,
-                  "max_iter": 200, "static_regularization_constant": 1e-8}, True),
+                  "max_iter": 200, "static_regularization_constant": 1e-8}, False),
     ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
-                  "max_iter": 400, "static_regularization_constant": 1e-7}, True),
+                  "max_iter": 400, "static_regularization_constant": 1e-7}, False),
     ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}, False),
 )
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
@@ -41,8 +41,21 @@ class SolveStats:
     solver: str = ""  # the solver that produced it
 
 
+INACCURATE_MAX_VIOLATION = 1e-4  # an "optimal_inaccurate" point is used only if this close to feasible
+
+
 def _finite(variables) -> bool:
     return all(v.value is not None and np.all(np.isfinite(v.value)) for v in variables)
+
+
+def _usable(problem: cp.Problem, variables) -> bool:
+    """A finite solution; an inaccurate one must also (nearly) satisfy every constraint."""
+    if problem.status not in ACCEPTED or not _finite(variables):
+        return False
+    if problem.status == cp.OPTIMAL:
+        return True
+    worst = max((float(np.max(c.violation(), initial=0.0)) for c in problem.constraints), default=0.0)
+    return worst <= INACCURATE_MAX_VIOLATION
 
 
 def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
@@ -63,7 +76,7 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
             continue
         stats = problem.solver_stats
         solver_s += float(stats.solve_time or 0.0) if stats is not None else 0.0
-        if problem.status in ACCEPTED and _finite(variables):
+        if _usable(problem, variables):
             return problem.status, solver_s, True, solver
         statuses.append(f"{solver}:{problem.status}")
     return "failed: " + ", ".join(statuses), solver_s, False, ""
@@ -110,3 +123,44 @@ def hermitian_rows(X: np.ndarray) -> np.ndarray:
     """
     X = np.asarray(X)
     return np.conj(np.swapaxes(X, -1, -2)).reshape(X.shape[:-2] + (-1,))
+
+
+# Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N
+# PSD variables [[A, -B], [B, A]] (the same cone cvxpy would build from a complex
+# variable, without its costly complex-to-real unpacking on every solve).
+
+
+def real_psd_variable(N: int, name: str | None = None):
+    """A real 2N x 2N PSD variable with the block structure of a Hermitian N x N matrix."""
+    X = cp.Variable((2 * N, 2 * N), PSD=True, name=name)
+    return X, [X[:N, :N] == X[N:, N:], X[:N, N:] == -X[N:, :N]]
+
+
+def real_left_block(X, N: int):
+    """vec_F of the left 2N x N block [A; B] of a real-embedded Hermitian variable."""
+    return cp.vec(X[:, :N], order="F")
+
+
+def real_rows(X: np.ndarray) -> np.ndarray:
+    """Rows r with Tr(X W) = r @ vec_F([A; B]) for Hermitian X (..., N, N) and W = A + jB.
+
+    Re Tr(X W) = <Re X, A> + <Im X, B> since A is symmetric and B antisymmetric.
+    """
+    X = np.asarray(X)
+    block = np.concatenate([np.real(X), np.imag(X)], axis=-2)  # (..., 2N, N)
+    return np.swapaxes(block, -1, -2).reshape(X.shape[:-2] + (-1,))
+
+
+def hermitian_value(Xv: np.ndarray) -> np.ndarray:
+    """W = A + jB from the value of a real-embedded variable (symmetrised against round-off)."""
+    N = Xv.shape[-1] // 2
+    A, B = Xv[..., :N, :N], Xv[..., N:, :N]
+    A = 0.5 * (A + np.swapaxes(A, -1, -2))
+    B = 0.5 * (B - np.swapaxes(B, -1, -2))
+    return A + 1j * B
+
+
+def real_embedding(W: np.ndarray) -> np.ndarray:
+    """[[A, -B], [B, A]] of Hermitian W = A + jB (for assigning points in tests)."""
+    A, B = np.real(W), np.imag(W)
+    return np.block([[A, -B], [B, A]])

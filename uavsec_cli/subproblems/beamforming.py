@@ -21,7 +21,8 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
-from .base import LN2, Subproblem, hermitian_rows
+from .base import (LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+                   real_psd_variable, real_rows)
 
 
 def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
@@ -50,7 +51,14 @@ class BeamformingProblem(Subproblem):
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
-        self.W = [[cp.Variable((N, N), hermitian=True, name=f"W{j}_{k}") for k in range(K)] for j in range(H)]
+        self.W, cons = [], []  # W[j][k]: real 2N x 2N embedding of W_{j,k}
+        for j in range(H):
+            row = []
+            for k in range(K):
+                X, structure = real_psd_variable(N, name=f"W{j}_{k}")
+                row.append(X)
+                cons += structure
+            self.W.append(row)
         # Z[j][r][k] = Tr(H_jk W_jr) for k < K; Z[j][r][K] = Tr(G_j W_jr).
         self.Z = [[cp.Variable(K + 1) for _ in range(K)] for _ in range(H)]
         self.Rv = cp.Variable((H, K))  # lower bounds of R_k
@@ -58,8 +66,9 @@ class BeamformingProblem(Subproblem):
         self.sr = cp.Variable((H, K), nonneg=True)  # slack of R_k >= R_min
         self.sc = cp.Variable((H, K), nonneg=True)  # slack of C_e,k <= R_max
         p = self.par = {
-            "A": [cp.Parameter((K + 1, N * N), complex=True) for _ in range(H)],
-            "U": [cp.Parameter((K, N * N), complex=True) for _ in range(H)],  # delta u u^H rows
+            # One parameter per kind, sliced per slot: fewer, larger updates per solve.
+            "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
+            "U": cp.Parameter((H * K, 2 * N * N)),  # real_rows of delta u_jk u_jk^H
             "b1": cp.Parameter((H, K)),  # Tr(H_k M) + 1
             "invI": cp.Parameter((H, K), nonneg=True),
             "kapI": cp.Parameter((H, K)),
@@ -72,23 +81,25 @@ class BeamformingProblem(Subproblem):
             "r_min": cp.Parameter(),
             "r_max": cp.Parameter(),
         }
-        cons, cost = [], 0
-        self.rate_lb, self.eve_ub = [], []  # the bounds' right-hand sides, kept for tests
+        cost = 0
+        # The bounds' right-hand sides and the rank term's linear part, kept for tests.
+        self.rate_lb, self.eve_ub, self.rank_lin = [], [], []
         for j in range(H):
-            tr = cp.hstack([cp.real(cp.trace(w)) for w in self.W[j]])
+            tr = cp.hstack([cp.trace(w[:N, :N]) for w in self.W[j]])
             Y = cp.vstack([self.Z[j][r][:K] for r in range(K)])  # Y[r, k]
             total = cp.sum(Y, axis=0)
             own = cp.hstack([Y[k, k] for k in range(K)])
             eve = cp.hstack([self.Z[j][k][K] for k in range(K)])
-            rank_lin = cp.hstack([cp.real(p["U"][j][k] @ cp.vec(self.W[j][k], order="F")) for k in range(K)])
+            A_j = p["A"][j * (K + 1):(j + 1) * (K + 1)]
+            self.rank_lin.append(cp.hstack([p["U"][j * K + k] @ real_left_block(self.W[j][k], N)
+                                            for k in range(K)]))
             for r in range(K):
-                cons += [self.W[j][r] >> 0,
-                         self.Z[j][r] == cp.real(p["A"][j] @ cp.vec(self.W[j][r], order="F"))]
+                cons.append(self.Z[j][r] == A_j @ real_left_block(self.W[j][r], N))
             self.rate_lb.append(cp.log(total + p["b1"][j]) / LN2
                                 - cp.multiply(p["invI"][j], total - own) + p["kapI"][j])
             self.eve_ub.append(cp.multiply(p["invE"][j], eve) + p["kapE"][j])
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], cp.sum(tr) <= p["budget"][j]]
-            cost += p["w_tx"] * cp.sum(tr) - cp.sum(rank_lin)
+            cost += p["w_tx"] * cp.sum(tr) - cp.sum(self.rank_lin[j])
         cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
         cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
         self.problem = cp.Problem(cp.Minimize(cost), cons)
@@ -103,10 +114,8 @@ class BeamformingProblem(Subproblem):
         En = np.real(np.einsum("jab,jkba->jk", G, it.W)) + f[:, None] + 1.0
         u, _ = principal(it.W)  # (H, K, N)
         U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
-        A = hermitian_rows(np.concatenate([Hk, G[:, None]], axis=1))
-        for j in range(H):
-            p["A"][j].value = A[j]
-            p["U"][j].value = hermitian_rows(U[j])
+        p["A"].value = real_rows(np.concatenate([Hk, G[:, None]], axis=1)).reshape(H * (K + 1), -1)
+        p["U"].value = real_rows(U).reshape(H * K, -1)
         p["b1"].value = bM + 1.0
         p["invI"].value = 1.0 / (In * LN2)
         p["kapI"].value = -(bM + 1.0) / (In * LN2) - np.log2(In) + 1.0 / LN2
@@ -122,6 +131,15 @@ class BeamformingProblem(Subproblem):
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
-        new.W = np.array([[w.value for w in row] for row in self.W])
-        new.W = 0.5 * (new.W + np.conj(np.swapaxes(new.W, -1, -2)))
+        new.W = hermitian_value(np.array([[w.value for w in row] for row in self.W]))
         return new
+
+    def load_point(self, W: np.ndarray) -> None:
+        """Assign W (H, K, N, N) and its traces to the variables, to evaluate the bounds there."""
+        N = self.N
+        for j in range(self.H):
+            A_j = self.par["A"].value[j * (self.K + 1):(j + 1) * (self.K + 1)]
+            for r in range(self.K):
+                X = real_embedding(W[j, r])
+                self.W[j][r].value = X
+                self.Z[j][r].value = A_j @ X[:, :N].flatten(order="F")

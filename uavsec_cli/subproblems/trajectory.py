@@ -25,6 +25,7 @@ from ..model.rates import received_power
 from .base import LN2, Subproblem
 
 KM = 1000.0
+SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
 TINY = 1e-12  # floor on gains inside logarithms: F_X grows with X, so a floor keeps the bound valid
 
 
@@ -43,14 +44,14 @@ class TrajectoryProblem(Subproblem):
         K, H = self.K, self.H
         S = H - 1  # horizon slots whose rates depend on the trajectory
         squared = self.shape.get("distance_form", "linear") == "squared"
-        self.v = cp.Variable((H, 3))  # [m/s]
+        self.v = cp.Variable((H, 3))  # [SPEED m/s]
         self.pos = cp.Variable((H, 3))  # q_1 .. q_H [km]
         err = cp.Variable((H, 3))  # q_{j+1} - q_B [km]
         tau = cp.Variable(H, pos=True)  # epigraph of g's tangent (Lemma 1)
         fly = cp.Variable(H)  # P_ub(v_j) / P_hover
         p = self.par = {
             "q0": cp.Parameter(3), "goal": cp.Parameter(3), "v_prev": cp.Parameter(3),
-            "tc": cp.Parameter(nonneg=True),  # t_c / 1000: km per (m/s)
+            "tc": cp.Parameter(nonneg=True),  # km travelled per slot at one velocity unit
             "v_max": cp.Parameter(nonneg=True), "u_max": cp.Parameter(nonneg=True),
             "dv_max": cp.Parameter(nonneg=True), "z_min": cp.Parameter(), "z_max": cp.Parameter(),
             "g0": cp.Parameter(H), "g1": cp.Parameter((H, 2)),  # tau <= g0 + g1 . v_h
@@ -129,19 +130,20 @@ class TrajectoryProblem(Subproblem):
         P_h = data.hover_power_w
         p["q0"].value = it.q[0] / KM
         p["goal"].value = data.goal / KM
-        p["v_prev"].value = self.v_prev
-        p["tc"].value = m.slot_s / KM
-        p["v_max"].value = m.v_max_mps
-        p["u_max"].value = m.u_max_mps
-        p["dv_max"].value = m.a_max_mps2 * m.slot_s
+        p["v_prev"].value = self.v_prev / SPEED
+        p["tc"].value = m.slot_s * SPEED / KM
+        p["v_max"].value = m.v_max_mps / SPEED
+        p["u_max"].value = m.u_max_mps / SPEED
+        p["dv_max"].value = m.a_max_mps2 * m.slot_s / SPEED
         p["z_min"].value = m.z_min_m / KM
         p["z_max"].value = m.z_max_m / KM
         g_n, grad = g_tangent_at(it.v[:, :2], data.propulsion.hover_speed)
-        p["g0"].value = g_n - np.sum(grad * it.v[:, :2], axis=1)
-        p["g1"].value = grad
-        p["c_ind"].value = data.propulsion.induced_coeff / P_h
-        p["c_climb"].value = data.propulsion.weight_n / P_h
-        p["c_drag"].value = data.propulsion.drag_coeff / P_h
+        # tau and g in (SPEED m/s)^2, so the tangent's slope in velocity units is grad / SPEED.
+        p["g0"].value = (g_n - np.sum(grad * it.v[:, :2], axis=1)) / SPEED**2
+        p["g1"].value = grad / SPEED
+        p["c_ind"].value = data.propulsion.induced_coeff / (P_h * SPEED)
+        p["c_climb"].value = data.propulsion.weight_n * SPEED / P_h
+        p["c_drag"].value = data.propulsion.drag_coeff * SPEED**3 / P_h
         p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
         p["fly_cap"].value = (data.p_max_w - p_tx) / P_h
         D = data.flight_distance / KM
@@ -204,6 +206,6 @@ class TrajectoryProblem(Subproblem):
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
-        new.v = np.asarray(self.v.value, dtype=float)
+        new.v = SPEED * np.asarray(self.v.value, dtype=float)
         new.q = propagate(it.q[0], new.v, data.motion.slot_s)
         return new

@@ -1,0 +1,155 @@
+"""P6, method "vector": artificial noise in the AN vector m itself.
+
+The same objective and constraints as P6.1 (SPEC §6–7), over m in C^N instead
+of the lifted M = m m^H. Channels are divided by the noise power (SPEC §1).
+With the beams fixed, z_k = h_k^H m, u = g^H m and
+
+    T_k = c_k + |z_k|^2,  I_k = d_k + |z_k|^2,  E_k = e_k + 1 + |u|^2,  F = 1 + |u|^2
+
+(c_k = sum_r |h_k^H w_r|^2 + 1, d_k = c_k - |h_k^H w_k|^2, e_k = |g^H w_k|^2),
+R_k = log2 T_k - log2 I_k and C_e,k = log2 E_k - log2 F. The bounds, all tight at m^n:
+
+    log2 T_k  >= log2(c_k + 2 Re(conj(z^n) z) - |z^n|^2)      (tangent of the convex |z|^2 below it)
+    -log2 I_k >= -[log2 I^n + (I - I^n)/(I^n ln2)]             (tangent of the concave log above it)
+    log2 E_k  <= log2 E^n + (E - E^n)/(E^n ln2)
+    -log2 F   <= -log2(1 + 2 Re(conj(u^n) u) - |u^n|^2)
+    |m|^2 >= an_min  is replaced by  2 Re(m^nH m) - |m^n|^2 >= an_min (an inner bound).
+
+With no AN floor the last constraint is dropped (its parameters are zeroed:
+0 >= 0), since its tangent would needlessly exclude m = 0. With a floor and an
+iterate below it (e.g. m^n = 0, whose tangent 0 >= floor is infeasible) the
+floor's tangent is taken at m^n scaled up to the floor, or at the AN aimed at
+the eavesdropper if m^n = 0: still an inner bound of the true constraint.
+
+DPP (SPEC §13) without auxiliary variables: tangent coefficients are folded
+into complex Parameter rows (e.g. invI |h^H m|^2 = |(sqrt(invI) h^H) m|^2), so
+parameters only multiply m linearly inside parameter-free atoms.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from ..control.case_data import CaseData, Iterate, rank_one_vector
+from .base import LN2, Subproblem
+from .beamforming import transmit_budget
+from .vector_beams import abs2, normalised_rows, received
+
+TINY_AN = 1e-12  # |m^n|^2 [W] below which m^n counts as zero for the floor's tangent
+
+
+def floor_expansion_point(m: np.ndarray, g: np.ndarray, an_min: float) -> np.ndarray:
+    """Where the AN floor's tangent is taken: m^n, lifted to the floor if it lies below it.
+
+    m (H, N) iterate AN vectors, g (H, N) eavesdropper rows.
+    """
+    m = np.array(m, dtype=complex)
+    if an_min <= 0.0:
+        return m
+    norm2 = np.sum(np.abs(m) ** 2, axis=-1)
+    for j in np.nonzero(norm2 < an_min)[0]:
+        if norm2[j] > TINY_AN:
+            m[j] *= np.sqrt(an_min / norm2[j])
+        else:  # aim at the eavesdropper, as the initial iterate does
+            m[j] = np.sqrt(an_min) * np.conj(g[j]) / np.linalg.norm(g[j])
+    return m
+
+
+class VectorNoiseProblem(Subproblem):
+    """P6 over the whole horizon, in the AN vectors."""
+
+    stage = "P6"
+
+    def _build(self) -> None:
+        K, N, H = self.K, self.N, self.H
+        self.m = [cp.Variable(N, complex=True, name=f"m{j}") for j in range(H)]
+        self.Rv = cp.Variable((H, K))
+        self.Cv = cp.Variable((H, K))
+        self.sr = cp.Variable((H, K), nonneg=True)
+        self.sc = cp.Variable((H, K), nonneg=True)
+        # rows of slot j, user k at index j K + k
+        p = self.par = {
+            "Lz": cp.Parameter((H * K, N), complex=True),  # conj(z^n) h_jk^H: Re(Lz m) = Re(conj(z^n) z)
+            "c0": cp.Parameter((H, K)),  # c_k - |z^n|^2
+            "Bi": cp.Parameter((H * K, N), complex=True),  # sqrt(1/(I^n ln2)) h_jk^H
+            "kapI": cp.Parameter((H, K)),
+            "Ge": cp.Parameter((H * K, N), complex=True),  # sqrt(1/(E^n ln2)) g_j^H
+            "kapE": cp.Parameter((H, K)),
+            "Lu": cp.Parameter((H, N), complex=True),  # conj(u^n) g_j^H
+            "f0": cp.Parameter(H),  # 1 - |u^n|^2
+            "cm": cp.Parameter((H, N), complex=True),  # conj(m^), 0 without floor
+            "km": cp.Parameter(H),  # -|m^|^2, 0 without floor
+            "budget": cp.Parameter(H, nonneg=True),  # cap on |m_j|^2
+            "an_min": cp.Parameter(nonneg=True),
+            "w_tx": cp.Parameter(nonneg=True),
+            "w_sec": cp.Parameter(nonneg=True),
+            "slack": cp.Parameter(nonneg=True),
+            "r_min": cp.Parameter(),
+            "r_max": cp.Parameter(),
+        }
+        cons, cost = [], 0
+        self.rate_lb, self.eve_ub, self.an_lb = [], [], []  # kept for tests
+        for j in range(H):
+            mj = self.m[j]
+            rows = slice(j * K, (j + 1) * K)
+            log_T = cp.log(p["c0"][j] + 2.0 * cp.real(p["Lz"][rows] @ mj)) / LN2
+            tan_I = cp.hstack([abs2(p["Bi"][j * K + k] @ mj) for k in range(K)])
+            tan_E = cp.hstack([abs2(p["Ge"][j * K + k] @ mj) for k in range(K)])
+            log_F = cp.log(p["f0"][j] + 2.0 * cp.real(p["Lu"][j] @ mj)) / LN2
+            self.rate_lb.append(log_T - tan_I + p["kapI"][j])
+            self.eve_ub.append(tan_E + p["kapE"][j] - log_F)
+            self.an_lb.append(2.0 * cp.real(p["cm"][j] @ mj) + p["km"][j])
+            power = cp.sum_squares(mj)
+            cons += [
+                self.Rv[j] <= self.rate_lb[j],
+                self.Cv[j] >= self.eve_ub[j],
+                self.an_lb[j] >= p["an_min"],
+                power <= p["budget"][j],
+            ]
+            cost += p["w_tx"] * power
+        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
+        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+
+    def _set(self, it: Iterate, data: CaseData) -> None:
+        p, H, K = self.par, self.H, self.K
+        h, g = normalised_rows(it, data)  # (H, K, N), (H, N)
+        m = rank_one_vector(it.M)  # (H, N)
+        # the fixed beams enter through W itself (exact for any W; |h^H w|^2 for W = w w^H)
+        P = received(h[:, :, None], it.W[:, None])  # (H, K, K): P[j, k, r] = |h_jk^H w_jr|^2
+        own = np.einsum("jkk->jk", P)
+        c = P.sum(axis=2) + 1.0
+        d = c - own
+        z = np.einsum("jka,ja->jk", h, m)
+        u = np.einsum("ja,ja->j", g, m)
+        In = d + np.abs(z) ** 2  # >= 1
+        e = received(g[:, None], it.W)  # (H, K)
+        En = e + 1.0 + np.abs(u)[:, None] ** 2
+        an_min = data.an_min_w
+        floor = an_min > 0.0  # without a floor its tangent is switched off: 0 >= 0
+        m_hat = floor_expansion_point(m, g, an_min) if floor else np.zeros_like(m)
+        p["cm"].value = np.conj(m_hat)
+        p["km"].value = -np.sum(np.abs(m_hat) ** 2, axis=-1)
+        p["Lz"].value = (np.conj(z)[..., None] * h).reshape(H * K, -1)
+        p["c0"].value = c - np.abs(z) ** 2
+        p["Bi"].value = (np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(H * K, -1)
+        p["kapI"].value = -d / (In * LN2) - np.log2(In) + 1.0 / LN2
+        p["Ge"].value = (np.sqrt(1.0 / (En * LN2))[..., None] * g[:, None]).reshape(H * K, -1)
+        p["kapE"].value = np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2
+        p["Lu"].value = np.conj(u)[:, None] * g
+        p["f0"].value = 1.0 - np.abs(u) ** 2
+        tr_W = np.real(np.einsum("jkii->j", it.W))
+        p["budget"].value = np.maximum(an_min, transmit_budget(it, data) - tr_W)
+        p["an_min"].value = an_min
+        p["w_tx"].value = data.w_transmit / data.p_tx_max_w
+        p["w_sec"].value = data.w_secrecy
+        p["slack"].value = data.slack_penalty
+        p["r_min"].value = data.r_min
+        p["r_max"].value = data.r_max
+
+    def _extract(self, it: Iterate, data: CaseData) -> Iterate:
+        new = it.copy()
+        m = np.array([np.asarray(mj.value) for mj in self.m])  # (H, N)
+        new.M = np.einsum("ja,jb->jab", m, np.conj(m))
+        return new
