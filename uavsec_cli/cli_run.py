@@ -204,15 +204,39 @@ def run(
                                          "in this process with a per-case slot bar.")] = 2,
     force: Annotated[bool, typer.Option("--force", help="Rerun cases that are already stored "
                                         "(default: skip them, so a rerun resumes).")] = False,
+    executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
+                                          help="Where cases run: local processes (--workers), "
+                                          "or the Dask cluster at --scheduler.")] = "local",
+    scheduler: Annotated[str | None, typer.Option("--scheduler", metavar="ADDRESS",
+                                                  help="The Dask scheduler, e.g. "
+                                                  "tcp://host:8786 (with --executor dask).",
+                                                  show_default=False)] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
 
     with sigint_to_main():  # first, so that every thread started later blocks SIGINT
-        _run(scenario, out, workers, force)
+        _check_executor(executor, scheduler)  # may import distributed (and numpy)
+        _run(scenario, out, workers, force, executor, scheduler)
 
 
-def _run(scenario: Path, out: Path, workers: int, force: bool) -> None:
+def _check_executor(executor: str, scheduler: str | None) -> None:
+    """``--executor`` and ``--scheduler`` go together; exit 2 (nothing written) if not."""
+    from uavsec_cli import cli
+    from uavsec_cli.runner import DASK_MISSING, EXECUTORS, dask_available
+
+    if executor not in EXECUTORS:
+        cli.fail_bad_input(f"--executor: must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if executor == "dask" and not scheduler:
+        cli.fail_bad_input("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    if executor != "dask" and scheduler is not None:
+        cli.fail_bad_input("--scheduler is only used with --executor dask")
+    if executor == "dask" and not dask_available():
+        cli.fail_bad_input(DASK_MISSING)
+
+
+def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "local",
+         scheduler: str | None = None) -> None:
     """The body of :func:`run`."""
     from uavsec_cli import cli, store
     from uavsec_cli.runner import run_sweep
@@ -224,7 +248,8 @@ def _run(scenario: Path, out: Path, workers: int, force: bool) -> None:
         root = store.results_dir(out, scenario_obj.name)
         with cli.exit_on_bad_input():  # the folder is in use by another run
             rows = run_sweep(scenario_obj, cases, out, case_fn, workers=workers, force=force,
-                             progress=True, scenario_text=text, label=str(root))
+                             progress=True, scenario_text=text, label=str(root),
+                             executor=executor, scheduler=scheduler)
     except KeyboardInterrupt:
         if prepared is None:
             raise typer.Exit(EXIT_INTERRUPTED) from None

@@ -1,10 +1,15 @@
-"""Run a scenario's cases, in a process pool, into the result store (SPEC §10, §12).
+"""Run a scenario's cases, in a process pool or on a Dask cluster, into the result store.
 
 The runner knows nothing about the physics: it takes the case function
 (``uavsec_cli.control.case_runner.run_case`` in production, a test double in
 the tests) as an argument. Workers only compute; the parent process alone
 writes files, one case at a time as results arrive, so stored data never
-depend on the worker count, the completion order or process ids.
+depend on the worker count, the executor, the completion order or process ids
+(SPEC §10, §12).
+
+Executors: ``local`` (this process, or a pool of spawned processes) and
+``dask`` (an existing ``distributed`` cluster, given by its scheduler address;
+the optional extra ``uavsec[dask]``).
 """
 
 from __future__ import annotations
@@ -25,10 +30,14 @@ import pyarrow.parquet as pq
 
 from uavsec_cli import store
 from uavsec_cli.records import CaseResult
+from uavsec_cli.errors import UsageError
 from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
 
 CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
 WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C [s]
+EXECUTORS = ("local", "dask")
+DASK_MISSING = "the dask executor needs the distributed package: pip install 'uavsec[dask]'"
+DASK_CLOSE_S = 10  # longest wait for the Dask client to close [s]
 SUMMARY_COLUMNS = (
     "case_id", "method", "seed", "status", "n_slots", "reached_goal", "final_distance_m",
     "mean_secrecy_bps_hz", "mean_transmit_power_w", "wall_s",
@@ -158,6 +167,86 @@ def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int) -> Iterator
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def dask_available() -> bool:
+    """True if ``distributed`` (the extra ``uavsec[dask]``) can be imported."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+_CASE_LOCK = threading.Lock()
+
+
+def execute_case_serially(case_fn: CaseFn, case, swept: Sequence[pa.Field]) -> CaseOutcome:
+    """:func:`execute_case`, one at a time per process: the Dask task.
+
+    A Dask worker may run several tasks at once in threads, but the compiled
+    subproblems are cached per process and are not thread-safe, so cases of
+    one worker process take turns. Parallelism comes from worker processes
+    (``dask worker --nworkers N --nthreads 1``).
+    """
+    with _CASE_LOCK:
+        return execute_case(case_fn, case, swept)
+
+
+def _dask_client(scheduler: str):
+    """A ``distributed.Client`` connected to ``scheduler``; UsageError if that fails."""
+    try:
+        import distributed
+    except ImportError:
+        raise UsageError(DASK_MISSING, key="--executor") from None
+    try:
+        return distributed.Client(scheduler, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise UsageError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
+                         f"{type(exc).__name__}: {exc}", key="--scheduler") from None
+
+
+def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
+              client=None) -> Iterator[CaseOutcome]:
+    """Run cases on the Dask cluster at ``scheduler``; yield outcomes as they complete.
+
+    ``pure=False``: every case is its own task, never deduplicated or served
+    from the cluster's memory of an earlier, identical call. On Ctrl-C or an
+    error the cases not yet finished are cancelled (a task already running on
+    a worker finishes there, and its result is dropped). The client closes at
+    the end, unless it was given connected (``client``): then its owner closes
+    it. The workers are the cluster's own: they are never stopped.
+    """
+    import distributed
+
+    owned = client is None
+    if owned:
+        client = _dask_client(scheduler)
+    futures: list = []
+    try:
+        futures = client.map(execute_case_serially, [case_fn] * len(cases), list(cases),
+                             [tuple(swept)] * len(cases), pure=False)
+        for fut in distributed.as_completed(futures, loop=client.loop):  # wakes every 0.1 s
+            outcome = fut.result()
+            fut.release()  # the parent has it; the cluster may forget it
+            yield outcome
+    except BaseException:
+        try:
+            client.cancel(futures)
+        except Exception:  # noqa: BLE001  (the client may be broken already)
+            pass
+        raise
+    finally:
+        if owned:
+            _close_client(client)
+
+
+def _close_client(client) -> None:
+    """Close a Dask client, whatever state it is in."""
+    try:
+        client.close(timeout=DASK_CLOSE_S)
+    except Exception:  # noqa: BLE001  (closing is best effort)
+        pass
+
+
 # --------------------------------------------------------------------------- progress
 
 
@@ -260,7 +349,8 @@ def _remove_stale(root: Path, cases: Sequence) -> list[str]:
     return stale
 
 
-def _new_manifest(scenario, cases, done, workers, force, stale, root) -> dict:
+def _new_manifest(scenario, cases, done, workers, force, stale, root,
+                  executor="local", scheduler=None) -> dict:
     """The manifest at the start of a run: every case pending or already stored."""
     statuses = store.stored_statuses(root, [c.case_id for c in done])
     entries = {
@@ -272,14 +362,16 @@ def _new_manifest(scenario, cases, done, workers, force, stale, root) -> dict:
         "scenario": scenario.name, "figure": scenario.figure,
         "versions": store.package_versions(), "git_commit": store.git_commit(),
         "started_at": store.now_iso(), "ended_at": None, "state": "running",
-        "workers": workers, "force": force, "n_cases": len(cases),
+        "executor": executor, "scheduler": scheduler,
+        "workers": workers if executor == "local" else None, "force": force, "n_cases": len(cases),
         "removed_stale_cases": stale, "cases": entries,
     }
 
 
 def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int = 2,
               force: bool = False, progress: bool = True, *, scenario_text: str | None = None,
-              label: str | None = None) -> list[dict]:
+              label: str | None = None, executor: str = "local",
+              scheduler: str | None = None) -> list[dict]:
     """Run every incomplete case of a scenario and store the results.
 
     Parameters
@@ -291,9 +383,11 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
     out_dir : path
         Parent of the results folder.
     case_fn : callable
-        ``case_fn(case, on_slot=None) -> CaseResult``; must pickle when ``workers > 1``.
+        ``case_fn(case, on_slot=None) -> CaseResult``; must pickle when ``workers > 1``
+        or with Dask (and be importable on the Dask workers).
     workers : int
-        Process count; 1 runs inline in this process (with a per-case slot bar).
+        Process count of the local executor; 1 runs inline in this process
+        (with a per-case slot bar). Ignored with Dask.
     force : bool
         Rerun and rewrite cases that are already complete.
     progress : bool
@@ -303,6 +397,12 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
         ``scenario_to_toml(scenario)``.
     label : str, optional
         How the folder is named in error messages (default ``<out_dir>/<name>``).
+    executor : {"local", "dask"}
+        ``local``: this process or a process pool; ``dask``: the Dask cluster
+        at ``scheduler``. Stored tables are the same either way.
+    scheduler : str, optional
+        The Dask scheduler's address, e.g. ``tcp://host:8786``; required with
+        ``executor="dask"`` and only then.
 
     Returns
     -------
@@ -313,12 +413,19 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
     ------
     ResultsInUseError
         Another run holds the folder's lock.
+    UsageError
+        ``executor="dask"`` and ``distributed`` is not installed, or the
+        scheduler cannot be reached.
     KeyboardInterrupt
         On Ctrl-C, after stopping the workers; finished cases are kept and no
         partial file is left, so a rerun resumes.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    if (executor == "dask") != (scheduler is not None):
+        raise ValueError("a scheduler address is needed with executor='dask', and only then")
     _check_unique(cases)
     root = store.results_dir(out_dir, scenario.name)
     with store.locked(root, label or str(root)):
@@ -329,10 +436,12 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
         store.write_scenario_text(root, scenario_text if scenario_text is not None
                                   else _resolved_text(scenario))
         todo, done = _split_done(root, cases, store.table_schema("cases", swept), force)
-        manifest = _new_manifest(scenario, cases, done, workers, force, stale, root)
+        manifest = _new_manifest(scenario, cases, done, workers, force, stale, root,
+                                 executor, scheduler)
         store.write_manifest(root, manifest)
         try:
-            _run_and_store(root, case_fn, todo, swept, workers, progress, len(done), manifest)
+            _run_and_store(root, case_fn, todo, swept, workers, progress, len(done), manifest,
+                           scheduler if executor == "dask" else None)
             manifest["state"] = "finished"
         except KeyboardInterrupt:
             manifest["state"] = "interrupted"
@@ -347,11 +456,32 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
     return sweep_summary(root, cases, ran={c.case_id for c in todo})
 
 
-def _run_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest) -> None:
-    """Compute the cases to run and store each one as soon as it arrives."""
-    workers = min(workers, len(todo)) or 1
-    with _reporter(progress, len(todo), n_done, inline=workers == 1) as reporter:
-        if workers == 1:
+def _run_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
+                   scheduler=None) -> None:
+    """Compute the cases to run and store each one as soon as it arrives.
+
+    With a ``scheduler`` the cases run on that Dask cluster, else locally.
+    """
+    if not todo:
+        return
+    client = _dask_client(scheduler) if scheduler is not None else None  # before any bar
+    try:
+        _compute_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
+                           scheduler, client)
+    finally:
+        if client is not None:
+            _close_client(client)
+
+
+def _compute_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
+                       scheduler, client) -> None:
+    """The body of :func:`_run_and_store`, once the Dask client (if any) is connected."""
+    workers = min(workers, len(todo))
+    inline = scheduler is None and workers == 1
+    with _reporter(progress, len(todo), n_done, inline=inline) as reporter:
+        if scheduler is not None:
+            outcomes = _run_dask(case_fn, todo, swept, scheduler, client)
+        elif inline:
             outcomes = _run_inline(case_fn, todo, swept, reporter)
         else:
             outcomes = _run_pool(case_fn, todo, swept, workers)
@@ -382,5 +512,6 @@ def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[di
     return rows
 
 
-__all__ = ["CaseOutcome", "ResultsInUseError", "execute_case", "run_sweep", "sweep_summary",
-           "SUMMARY_COLUMNS"]
+__all__ = ["CaseOutcome", "ResultsInUseError", "dask_available", "execute_case",
+           "execute_case_serially", "run_sweep", "sweep_summary", "SUMMARY_COLUMNS", "EXECUTORS",
+           "DASK_MISSING"]

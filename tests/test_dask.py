@@ -1,0 +1,169 @@
+"""`uavsec run --executor dask`: the same stored tables as the local executor, on a local cluster."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import runner_doubles as doubles
+from typer.testing import CliRunner
+
+from uavsec_cli import runner, store
+from uavsec_cli.cli import app
+from uavsec_cli.records import TABLES
+from uavsec_cli.runner import run_sweep
+
+if os.environ.get("CI"):  # CI installs the extra (make test): the Dask path must be tested there
+    import distributed
+else:
+    distributed = pytest.importorskip("distributed", reason="the extra uavsec[dask] is not installed")
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARKS = ROOT / "scenarios" / "ci" / "benchmarks.toml"  # online_mpc, offline_mpc, bcd
+TIMING = {"cases": ["wall_s", "solver_s"], "slots": ["step_wall_s", "solver_s"],
+          "users": [], "iterations": ["solver_s"]}
+
+
+def invoke(*args):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def assert_same_tables(a: Path, b: Path) -> None:
+    """Two results folders hold the same four tables, timing columns aside, exactly."""
+    for table in TABLES:
+        left = store.read_table(a, table).drop(columns=TIMING[table])
+        right = store.read_table(b, table).drop(columns=TIMING[table])
+        assert len(left) > 0, table
+        pd.testing.assert_frame_equal(left, right, check_exact=True, obj=table)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster
+
+
+def idle(cluster, timeout=10.0) -> bool:
+    """True once the scheduler holds no task and only its own clients (none of ours)."""
+    scheduler = cluster.scheduler
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ours = [c for c in scheduler.clients if not c.startswith("fire-and-forget")]
+        if not scheduler.tasks and not ours:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_dask_stores_what_the_local_executor_stores(cluster, tmp_path):
+    local = invoke("run", BENCHMARKS, "--out", tmp_path / "local", "--workers", 1)
+    assert local.exit_code == 0, local.output
+    address = cluster.scheduler_address
+    remote = invoke("run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask",
+                    "--scheduler", address)
+    assert remote.exit_code == 0, remote.output
+    assert remote.stdout.rstrip().endswith("3 cases: 3 ok")
+    root = tmp_path / "dask" / "ci-benchmarks"
+    assert_same_tables(tmp_path / "local" / "ci-benchmarks", root)
+    manifest = store.read_manifest(root)
+    assert manifest["state"] == "finished"
+    assert (manifest["executor"], manifest["scheduler"]) == ("dask", address)
+    assert idle(cluster)
+    again = invoke("run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask",
+                   "--scheduler", address)  # resume: nothing left to run
+    assert again.exit_code == 0, again.output
+    assert "3 marked * were stored by an earlier run" in again.stdout
+
+
+def test_a_failing_case_on_dask_is_stored_as_failed(cluster, tmp_path):
+    scenario = doubles.make_scenario()
+    cases = doubles.make_cases(scenario)
+    rows = run_sweep(scenario, cases, tmp_path, doubles.failing_case, progress=False,
+                     scenario_text='name = "t"\n', executor="dask",
+                     scheduler=cluster.scheduler_address)
+    failed = {c.case_id for c in cases if c.seed == 1}
+    assert {r["case_id"] for r in rows if r["status"] == "failed"} == failed
+    assert sum(r["status"] == "ok" for r in rows) == 4
+    log = store.log_path(tmp_path / "t", sorted(failed)[0]).read_text()
+    assert "ValueError: boom in" in log
+
+
+def test_ctrl_c_cancels_the_dask_cases_and_the_sweep_resumes(cluster, tmp_path, monkeypatch):
+    scenario = doubles.make_scenario()
+    cases = doubles.make_cases(scenario)
+    real_write, written = store.write_case, []
+
+    def write_then_interrupt(root, tables, log=""):
+        real_write(root, tables, log)
+        written.append(tables["cases"].column("case_id")[0].as_py())
+        if len(written) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(store, "write_case", write_then_interrupt)  # Ctrl-C in the parent
+    kwargs = dict(progress=False, scenario_text='name = "t"\n', executor="dask",
+                  scheduler=cluster.scheduler_address)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(scenario, cases, tmp_path, doubles.slow_case, **kwargs)
+    root = tmp_path / "t"
+    assert store.completed_case_ids(root) == set(written)
+    assert store.read_manifest(root)["state"] == "interrupted"
+    assert idle(cluster)  # the other cases were cancelled and the client closed
+    monkeypatch.setattr(store, "write_case", real_write)
+    rows = run_sweep(scenario, cases, tmp_path, doubles.fake_case, **kwargs)
+    assert {r["case_id"] for r in rows if r["resumed"]} == set(written)
+    assert len(store.read_table(root, "cases")) == len(cases)
+
+
+def test_dask_without_a_scheduler_is_bad_input(tmp_path):
+    result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "dask")
+    assert result.exit_code == 2
+    assert result.stderr.count("\n") == 1 and "--scheduler" in result.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_an_unknown_executor_is_bad_input(tmp_path):
+    result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "slurm")
+    assert result.exit_code == 2
+    assert result.stderr.count("\n") == 1 and "--executor" in result.stderr
+    assert "slurm" in result.stderr
+
+
+def test_a_scheduler_without_dask_is_bad_input(tmp_path):
+    result = invoke("run", BENCHMARKS, "--out", tmp_path, "--scheduler", "tcp://127.0.0.1:1")
+    assert result.exit_code == 2 and result.stderr.count("\n") == 1
+    assert "--executor dask" in result.stderr
+
+
+def test_dask_without_distributed_installed_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "dask",
+                    "--scheduler", "tcp://127.0.0.1:1")
+    assert result.exit_code == 2 and result.stderr.count("\n") == 1
+    assert "pip install 'uavsec[dask]'" in result.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "dask",
+                        "--scheduler", "tcp://127.0.0.1:1")
+    assert result.exit_code == 2, result.output
+    assert result.stderr.count("\n") == 1 and "cannot connect to the Dask scheduler" in result.stderr
+
+
+def test_run_sweep_checks_executor_and_scheduler(tmp_path):
+    scenario = doubles.make_scenario()
+    cases = doubles.make_cases(scenario)
+    for kwargs in (dict(executor="dask"), dict(executor="nope"),
+                   dict(executor="local", scheduler="tcp://127.0.0.1:1")):
+        with pytest.raises(ValueError):
+            run_sweep(scenario, cases, tmp_path, doubles.fake_case, progress=False, **kwargs)
+    assert not any(tmp_path.iterdir())
+    assert runner.dask_available()
