@@ -182,12 +182,29 @@ def _check_out_dir(out: Path) -> None:
         cli.fail_bad_input(f"--out {out}: exists and is not a folder")
 
 
-def _prepare(scenario_path: Path, out: Path):
+def _solver_overrides(scenario, rebuild: bool, method: str | None):
+    """Apply ``--rebuild`` ([solver] reuse = false) and ``--method`` to the loaded scenario."""
+    import dataclasses
+
+    from uavsec_cli import cli
+    from uavsec_cli.scenario.schema import SOLVER_METHODS
+
+    solver = scenario.solver
+    if method is not None:
+        if method not in SOLVER_METHODS:
+            cli.fail_bad_input(f"--method: must be one of {', '.join(SOLVER_METHODS)}, got {method!r}")
+        solver = dataclasses.replace(solver, method=method)
+    if rebuild:
+        solver = dataclasses.replace(solver, reuse=False)
+    return dataclasses.replace(scenario, solver=solver)
+
+
+def _prepare(scenario_path: Path, out: Path, rebuild: bool = False, method: str | None = None):
     """Load, validate and expand the scenario; exit 2 on bad input. Writes nothing."""
     from uavsec_cli import cli
     from uavsec_cli.scenario.loader import expand_cases, scenario_to_toml
 
-    scenario = cli.load_or_exit(scenario_path)
+    scenario = _solver_overrides(cli.load_or_exit(scenario_path), rebuild, method)
     with cli.exit_on_bad_input():
         cases = expand_cases(scenario)
         text = scenario_to_toml(scenario)
@@ -211,13 +228,20 @@ def run(
                                                   help="The Dask scheduler, e.g. "
                                                   "tcp://host:8786 (with --executor dask).",
                                                   show_default=False)] = None,
+    rebuild: Annotated[bool, typer.Option("--rebuild", help="Rebuild every convex problem "
+                                          "before each solve, as MATLAB CVX does (solver.reuse "
+                                          "= false): the baseline for benchmarks.")] = False,
+    method: Annotated[str | None, typer.Option("--method", metavar="sdp|vector",
+                                               help="Beam/AN solver: the paper's SDPs, or the "
+                                               "rank-one vector SCA (solver.method).",
+                                               show_default=False)] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
 
     with sigint_to_main():  # first, so that every thread started later blocks SIGINT
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
-        _run(scenario, out, workers, force, executor, scheduler)
+        _run(scenario, out, workers, force, executor, scheduler, rebuild, method)
 
 
 def _check_executor(executor: str, scheduler: str | None) -> None:
@@ -236,14 +260,14 @@ def _check_executor(executor: str, scheduler: str | None) -> None:
 
 
 def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "local",
-         scheduler: str | None = None) -> None:
+         scheduler: str | None = None, rebuild: bool = False, method: str | None = None) -> None:
     """The body of :func:`run`."""
     from uavsec_cli import cli, store
     from uavsec_cli.runner import run_sweep
 
     prepared = None
     try:
-        scenario_obj, cases, text = prepared = _prepare(scenario, out)
+        scenario_obj, cases, text = prepared = _prepare(scenario, out, rebuild, method)
         case_fn = _case_fn_or_exit()
         root = store.results_dir(out, scenario_obj.name)
         with cli.exit_on_bad_input():  # the folder is in use by another run

@@ -1,0 +1,180 @@
+"""uavsec benchmark: time per MPC step, solver share, rebuild baseline, scaling, throughput.
+
+Run with ``make bench`` (or ``.venv/bin/python bench/run.py``); ``--quick`` runs a
+smaller grid. Prints each table and writes them to ``bench/results.md``.
+
+What is measured (SPEC §13): ``step_wall_s`` is the wall time of a whole MPC
+step (warm start, tau rounds of P4/P5.2/P6.1 with parameter updates, exact-model
+records, extraction), ``solver_s`` the sum of Clarabel's own solve times in that
+step. Slot 0, where each shape is compiled, is excluded from the per-step
+statistics and reported separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import platform
+import statistics
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from uavsec_cli.control.case_runner import run_case
+from uavsec_cli.runner import run_sweep
+from uavsec_cli.scenario import expand_cases
+from uavsec_cli.scenario.schema import MPC, UAV, Scenario, Solver, User
+
+warnings.simplefilter("ignore")
+HERE = Path(__file__).resolve().parent
+SIX_USERS = (User((600.0, 300.0)), User((1200.0, -300.0)), User((1800.0, 300.0)),
+             User((2400.0, -300.0)), User((900.0, 450.0)), User((2100.0, -450.0)))
+
+
+def scenario(horizon=5, users=4, antennas=4, rounds=3, slots=6, reuse=True, method="sdp",
+             name="bench") -> Scenario:
+    """The reference case (K = 4, N = 4, N_p = 5, tau = 3) or a variation of it."""
+    base = Scenario()
+    return dataclasses.replace(
+        base, name=name, users=SIX_USERS[:users],
+        uav=dataclasses.replace(base.uav, antennas=antennas),
+        mpc=dataclasses.replace(base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=slots),
+        solver=Solver(reuse=reuse, method=method))
+
+
+def measure(sc: Scenario) -> dict:
+    """Fly one case in this process and summarise its per-step timings."""
+    result = run_case(expand_cases(sc)[0])
+    if result.case["status"] == "failed":
+        raise RuntimeError(result.log)
+    slots = result.slots
+    wall = np.array([s["step_wall_s"] for s in slots[1:]])
+    solver = np.array([s["solver_s"] for s in slots[1:]])
+    return dict(
+        steps=len(wall), first_wall=slots[0]["step_wall_s"],
+        wall_med=float(np.median(wall)), wall_p95=float(np.percentile(wall, 95)),
+        solver_med=float(np.median(solver)), ratio=float(wall.sum() / solver.sum()),
+        secrecy=float(np.mean([s["secrecy_sum_bps_hz"] for s in slots])),
+        feasible=float(np.mean([s["feasible"] for s in slots])),
+        slot_s=sc.limits.slot_s,
+    )
+
+
+def table(title: str, header: list[str], rows: list[list]) -> str:
+    lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
+             "|" + "|".join("---:" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def ms(x: float) -> str:
+    return f"{1000 * x:.1f}"
+
+
+def reference(out: list[str]) -> dict:
+    comp = measure(scenario())
+    rebuild = measure(scenario(reuse=False, slots=4))
+    rows = [
+        ["compiled (DPP, re-solve)", comp["steps"], ms(comp["wall_med"]), ms(comp["wall_p95"]),
+         ms(comp["solver_med"]), f"{comp['ratio']:.2f}", f"{comp['wall_p95'] / comp['slot_s']:.4f}",
+         f"{comp['first_wall']:.2f}"],
+        ["rebuild every solve (CVX way)", rebuild["steps"], ms(rebuild["wall_med"]), ms(rebuild["wall_p95"]),
+         ms(rebuild["solver_med"]), f"{rebuild['ratio']:.2f}", f"{rebuild['wall_p95'] / rebuild['slot_s']:.4f}",
+         f"{rebuild['first_wall']:.2f}"],
+    ]
+    out.append(table(
+        "Reference case: K = 4, N = 4, N_p = 5, tau = 3 (SDP method)",
+        ["mode", "steps", "median step wall [ms]", "p95 step wall [ms]", "median solver [ms]",
+         "wall / solver", "p95 / t_c", "slot 0 wall [s]"], rows))
+    out.append(f"Rebuild / compiled, median step wall: **{rebuild['wall_med'] / comp['wall_med']:.1f}x**. "
+               f"Real time: the p95 step takes {100 * comp['wall_p95'] / comp['slot_s']:.2f} % of the "
+               f"{comp['slot_s']:.0f} s slot.\n")
+    return comp
+
+
+def scaling(out: list[str], quick: bool) -> None:
+    horizons = (1, 3, 5) if quick else (1, 3, 5, 8, 12)
+    users = (1, 2, 4) if quick else (1, 2, 4, 6)
+    antennas = (4, 8)
+    rows = []
+    for N in antennas:
+        for K in users:
+            for Np in horizons:
+                r = measure(scenario(horizon=Np, users=K, antennas=N, slots=4))
+                rows.append([Np, K, N, ms(r["wall_med"]), ms(r["wall_p95"]), ms(r["solver_med"]),
+                             f"{r['ratio']:.2f}"])
+                print(f"  N_p={Np} K={K} N={N}: {ms(r['wall_med'])} ms/step", file=sys.stderr)
+    out.append(table("Scaling grid (SDP method, tau = 3, 3 timed steps each)",
+                     ["N_p", "K", "N", "median step wall [ms]", "p95 step wall [ms]",
+                      "median solver [ms]", "wall / solver"], rows))
+    out.append(growth(rows))
+
+
+def growth(rows) -> str:
+    """Fitted exponents of the median step wall in each of N_p + 1, K and N (log-log least squares)."""
+    a = np.array([[r[0] + 1, r[1], r[2], float(r[3])] for r in rows])
+    X = np.column_stack([np.ones(len(a)), np.log(a[:, 0]), np.log(a[:, 1]), np.log(a[:, 2])])
+    coef, *_ = np.linalg.lstsq(X, np.log(a[:, 3]), rcond=None)
+    return ("Fitted growth of the median step wall: ~ (N_p + 1)^{:.2f} x K^{:.2f} x N^{:.2f} "
+            "(log-log least squares over the grid).\n".format(*coef[1:]))
+
+
+def throughput(out: list[str]) -> None:
+    base = scenario(horizon=3, users=2, rounds=2, slots=6, name="bench-sweep")
+    sc = dataclasses.replace(base, seeds=(0, 1, 2, 3))
+    cases = expand_cases(sc)
+    rows, times = [], {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            run_sweep(sc, cases, tmp, run_case, workers=workers, progress=False)
+            times[workers] = time.perf_counter() - t0
+        rows.append([workers, len(cases), f"{times[workers]:.1f}", f"{60 * len(cases) / times[workers]:.1f}"])
+    out.append(table("Sweep throughput (4 cases: K = 2, N_p = 3, tau = 2, 6 slots; fresh processes)",
+                     ["workers", "cases", "wall [s]", "cases / min"], rows))
+    out.append(f"Speed-up with 2 workers: **{times[1] / times[2]:.2f}x**.\n")
+
+
+def methods(out: list[str], quick: bool) -> None:
+    """SDP (the paper) against the vector SCA, on the reference case and for N = 4, 8, 16."""
+    rows = []
+    for N in ((4, 8) if quick else (4, 8, 16)):
+        res = {m: measure(scenario(antennas=N, method=m)) for m in ("sdp", "vector")}
+        s, v = res["sdp"], res["vector"]
+        rows.append([N, f"{s['secrecy']:.3f}", f"{v['secrecy']:.3f}", f"{v['secrecy'] / s['secrecy']:.3f}",
+                     f"{s['feasible']:.2f}", f"{v['feasible']:.2f}",
+                     ms(s["solver_med"]), ms(v["solver_med"]), f"{s['solver_med'] / v['solver_med']:.1f}",
+                     ms(s["wall_med"]), ms(v["wall_med"]), ms(v["wall_p95"])])
+        print(f"  N={N}: sdp {ms(s['solver_med'])} ms, vector {ms(v['solver_med'])} ms solver/step", file=sys.stderr)
+    out.append(table("SDP against vector SCA (K = 4, N_p = 5, tau = 3)",
+                     ["N", "secrecy sdp", "secrecy vector", "vector / sdp", "feasible sdp",
+                      "feasible vector", "solver sdp [ms]", "solver vector [ms]", "solver ratio",
+                      "wall sdp [ms]", "wall vector [ms]", "p95 wall vector [ms]"], rows))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a smaller scaling grid")
+    parser.add_argument("--out", type=Path, default=HERE / "results.md")
+    args = parser.parse_args()
+    out = [f"# uavsec benchmark\n\nMachine: {platform.processor() or platform.machine()}, "
+           f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
+           "Per-step statistics exclude slot 0 (compilation).\n"]
+    sections = [("reference", lambda: reference(out)), ("scaling", lambda: scaling(out, args.quick)),
+                ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick))]
+    for name, run in sections:
+        print(f"[bench] {name} ...", file=sys.stderr)
+        t0 = time.perf_counter()
+        run()
+        print(out[-1] if not out[-1].startswith("###") else out[-1], flush=True)
+        print(f"[bench] {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    args.out.write_text("\n".join(out))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
