@@ -73,7 +73,7 @@ _CASES_TYPES = {
     "case_id": STR, "method": STR, "seed": I64, "status": STR, "n_slots": I64,
     "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
     "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
-    "wall_s": F64, "solver_s": F64,
+    "wall_s": F64, "solver_s": F64, "method_solver": STR,
 }
 _SLOTS_TYPES = {
     **{name: F64 for name in SLOTS_COLUMNS},

@@ -7,32 +7,44 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..subproblems.artificial_noise import ArtificialNoiseProblem
+from ..subproblems.base import Subproblem
 from ..subproblems.beamforming import BeamformingProblem
 from ..subproblems.trajectory import TrajectoryProblem
+from ..subproblems.vector_beams import VectorBeamformingProblem
+from ..subproblems.vector_noise import VectorNoiseProblem
 from .case_data import CaseData, Iterate
 from .objective import evaluate
 
 _CACHE: dict[tuple, "Subproblems"] = {}
 
+# [solver] method -> (P5, P6) classes; P4 (trajectory) is shared by both.
+METHOD_CLASSES = {
+    "sdp": (BeamformingProblem, ArtificialNoiseProblem),  # the paper: SDPs in lifted W, M
+    "vector": (VectorBeamformingProblem, VectorNoiseProblem),  # SCA in w_k, m directly
+}
+
 
 @dataclass
 class Subproblems:
-    """The three compiled problems of one shape (K, N, H, distance form)."""
+    """The three compiled problems of one shape (K, N, H, distance form) and method."""
 
     trajectory: TrajectoryProblem
-    beamforming: BeamformingProblem
-    noise: ArtificialNoiseProblem
+    beamforming: Subproblem
+    noise: Subproblem
 
 
-def subproblems_for(data: CaseData, slots: int, reuse: bool = True) -> Subproblems:
-    """Compiled problems for this shape, built once per process (SPEC §13)."""
-    key = (data.K, data.N, slots, data.distance_form, reuse)
+def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp") -> Subproblems:
+    """Compiled problems for this shape and solver method, built once per process (SPEC §13)."""
+    if method not in METHOD_CLASSES:
+        raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
+    key = (data.K, data.N, slots, data.distance_form, reuse, method)
     if key not in _CACHE:
         shape = dict(distance_form=data.distance_form)
+        beams, noise = METHOD_CLASSES[method]
         _CACHE[key] = Subproblems(
             TrajectoryProblem(data.K, data.N, slots, reuse=reuse, **shape),
-            BeamformingProblem(data.K, data.N, slots, reuse=reuse),
-            ArtificialNoiseProblem(data.K, data.N, slots, reuse=reuse),
+            beams(data.K, data.N, slots, reuse=reuse),
+            noise(data.K, data.N, slots, reuse=reuse),
         )
     return _CACHE[key]
 

@@ -23,18 +23,19 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     data = case_data(case.scenario)
     d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, data.max_slots, case.seed)
     swept = dict(case.swept)
+    solver = case.scenario.solver.method  # "sdp" | "vector": the P5/P6 formulation
     flown, final_q, log = [], data.start.copy(), ""
     try:
         reuse = case.scenario.solver.reuse
         if case.method == "online_mpc":
-            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse), on_slot)
+            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
         elif case.method == "offline_mpc":
             forecast = forecast_disturbance(case.scenario.disturbance, data.motion.slot_s, d)
-            plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse), on_slot)
+            plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         elif case.method == "bcd":
             slots = case.scenario.bcd.slots
-            plan = plan_bcd(data, subproblems_for(data, slots, reuse), slots, on_slot=on_slot)
+            plan = plan_bcd(data, subproblems_for(data, slots, reuse, solver), slots, on_slot=on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         else:  # the loader rejects other names
             raise ValueError(f"unknown method {case.method!r}")
@@ -49,5 +50,5 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
         if s.failures:
             log += f"slot {i}: solver failures: {'; '.join(s.failures)}\n"
     crow = case_row(case.case_id, case.method, case.seed, swept, slots, final_q, data,
-                    time.perf_counter() - t0, failed="Traceback" in log)
+                    time.perf_counter() - t0, failed="Traceback" in log, method_solver=solver)
     return CaseResult(case=crow, slots=slots, users=users, iterations=iterations, log=log)

@@ -49,7 +49,7 @@ def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict,
 
 
 def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict], final_q: np.ndarray,
-             data: CaseData, wall_s: float, failed: bool) -> dict:
+             data: CaseData, wall_s: float, failed: bool, method_solver: str = "sdp") -> dict:
     """The ``cases`` row: status, arrival and means over the flown slots."""
     final_distance = float(np.linalg.norm(final_q - data.goal))
     n = len(slots)
@@ -64,7 +64,7 @@ def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict
     else:
         status = STATUS_INFEASIBLE
     row = dict(
-        case_id=case_id, method=method, seed=seed, status=status, n_slots=n,
+        case_id=case_id, method=method, method_solver=method_solver, seed=seed, status=status, n_slots=n,
         reached_goal=bool(final_distance <= data.goal_tolerance_m), final_distance_m=final_distance,
         mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"), mean_total_power_w=mean("p_total_w"),
         mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots])) if n else float("nan"),

@@ -1,26 +1,47 @@
 """P5, method "vector": transmit beamforming in the beam vectors w_k themselves.
 
 The same objective and constraints as P5.2 (SPEC §6–7), but optimised over
-w_k in C^N instead of the lifted W_k = w_k w_k^H, so no SDP and no rank
-penalty (the beams are rank one by construction). Channels are divided by the
-noise power (SPEC §1), so the noise is 1. With a_k = h_k^H w_k and the
-interference plus noise I_k = sum_{r != k} |h_k^H w_r|^2 + |h_k^H m|^2 + 1 (a
-convex quadratic in w):
+w_k in C^N instead of the lifted W_k = w_k w_k^H: no SDP and no rank penalty
+(the beams are rank one by construction). Channels are divided by the noise
+power (SPEC §1), so the noise is 1. Let a_k = h_k^H w_k, the interference plus
+noise I_k = sum_{r != k} |h_k^H w_r|^2 + |h_k^H m|^2 + 1 (a convex quadratic
+in w), x_k = |a_k|^2 / I_k the SINR and R_k = log2(1 + x_k).
 
-    |a|^2 / I >= 2 Re(conj(a^n) a) / I^n - |a^n|^2 I / (I^n)^2     (tangent of the
-                 jointly convex quadratic-over-linear |a|^2/I at (a^n, I^n))
-    R_k       >= log2(1 + that)                                     (concave in w)
-    C_e,k     <= log2(1 + x^n) + (x - x^n) / ((1 + x^n) ln2),
-                 x = |g^H w_k|^2 / (|g^H m|^2 + 1)                  (convex in w)
+Eavesdropper (both variants), with x = |g^H w_k|^2 / (|g^H m|^2 + 1), convex in w:
 
-Both are global bounds, tight at w^n. Where the tangent is <= -1 the rate
-bound is -inf (outside the domain of the log): still a valid lower bound, and
-the current iterate is always inside the domain.
+    C_e,k <= log2(1 + x^n) + (x - x^n) / ((1 + x^n) ln2)      (tangent of the concave log)
 
-DPP (SPEC §13) without auxiliary variables: every tangent coefficient is
-folded into a complex Parameter row, e.g. cI |h^H w|^2 = |(sqrt(cI) h^H) w|^2,
-so parameters only multiply the variables linearly, inside parameter-free
-atoms (sum_squares, real). One Parameter per kind holds all slots' rows.
+Rate, ``rate_bound = "log_sinr"`` (the default). With the log-SINR
+rho = ln|a|^2 - ln I, R = softplus(rho)/ln2 and softplus is convex, so its
+tangent at rho^n lies below it; rho itself is bounded below by a concave
+function of w: with the unit row l = e^{-j arg a^n} h^H / |h|,
+
+    ln|a|^2 >= 2 ln Re(l w_k) + 2 ln|h|         (Re(l w) <= |a|/|h|)
+    -ln I   >= -ln I^n - (I - I^n)/I^n           (ln z <= z - 1)
+    R_k     >= log2(1 + x^n) + x^n/((1 + x^n) ln2) * (rho_lb - rho^n)
+
+an auxiliary lambda_k <= ln Re(l w_k) carries the log, so that the
+coefficient multiplies a variable (DPP). In the direction of the own beam's
+power (w_k -> t w_k) the bound grows like 2 x^n/(1+x^n) log2 t, matching
+log2(1 + t^2 x^n) at high SINR, and interference enters linearly, without a
+domain barrier.
+
+Rate, ``rate_bound = "qol"``: the tangent of the jointly convex
+quadratic-over-linear |a|^2/I at (a^n, I^n),
+
+    |a|^2 / I >= 2 Re(conj(a^n) a) / I^n - |a^n|^2 I / (I^n)^2,   R_k >= log2(1 + that).
+
+Also a valid global bound, tight at w^n, but it grows only like
+log2(1 + (2t - 1) x^n) in the own beam and is -inf once the interference
+exceeds I^n (1 + 2x^n)/x^n (about 2 I^n): measured on the quickstart it ends
+3 % below the SDP's mean secrecy, against 0.3 % for "log_sinr" (README).
+
+All bounds are global and tight at w^n. The variables are real: x_j = [Re w; Im w]
+(2N x K), so cvxpy does no complex unpacking per solve, and a complex row r
+acts through the real 2 x 2N matrix [[Re r, -Im r], [Im r, Re r]]. Every
+tangent coefficient is folded into a Parameter row (e.g. c |h^H w|^2 =
+|sqrt(c) h^H w|^2), so parameters only multiply the variables linearly, inside
+parameter-free atoms (DPP, SPEC §13); one Parameter per kind holds all slots.
 """
 
 from __future__ import annotations
@@ -31,6 +52,8 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from .base import LN2, Subproblem
 from .beamforming import transmit_budget
+
+RATE_BOUNDS = ("log_sinr", "qol")
 
 
 def normalised_rows(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray]:
@@ -44,33 +67,66 @@ def received(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
     return np.real(np.einsum("...a,...ab,...b->...", rows, X, np.conj(rows)))
 
 
-def abs2(z) -> cp.Expression:
-    """|z|^2 of a complex scalar expression, as one second-order cone.
+def amplitude_rows(r: np.ndarray) -> np.ndarray:
+    """Real 2 x 2N matrices [[Re r, -Im r], [Im r, Re r]] of complex rows r (..., N).
 
-    (cvxpy's complex canonicalisation of sum_squares needs an array argument.)
+    [Re(r w), Im(r w)] = amplitude_rows(r) @ [Re w; Im w], so |r w|^2 is its squared norm.
     """
-    return cp.sum_squares(cp.reshape(z, (1,), order="F"))
+    return np.stack([real_part_row(r), np.concatenate([np.imag(r), np.real(r)], axis=-1)], axis=-2)
+
+
+def real_part_row(r: np.ndarray) -> np.ndarray:
+    """Real rows [Re r, -Im r] (..., 2N) with Re(r w) = real_part_row(r) @ [Re w; Im w]."""
+    return np.concatenate([np.real(r), -np.imag(r)], axis=-1)
+
+
+def stack_real(w: np.ndarray) -> np.ndarray:
+    """[Re w; Im w] along the last axis: (..., N) complex -> (..., 2N) real."""
+    return np.concatenate([np.real(w), np.imag(w)], axis=-1)
+
+
+def unstack_real(x: np.ndarray) -> np.ndarray:
+    """Inverse of stack_real along axis 0: (2N, ...) real -> (N, ...) complex."""
+    N = x.shape[0] // 2
+    return x[:N] + 1j * x[N:]
+
+
+def _phase(a: np.ndarray) -> np.ndarray:
+    """e^{-j arg a}, and 1 where a = 0."""
+    mag = np.abs(a)
+    return np.where(mag > 0.0, np.conj(a) / np.where(mag > 0.0, mag, 1.0), 1.0)
 
 
 class VectorBeamformingProblem(Subproblem):
-    """P5 over the whole horizon, in the beam vectors (the slots decouple)."""
+    """P5 over the whole horizon, in the beam vectors (the slots decouple).
+
+    Shape option ``rate_bound``: "log_sinr" (default) or "qol" (see the module).
+    """
 
     stage = "P5"
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
-        # w[j][:, k] is user k's beam in slot j
-        self.w = [cp.Variable((N, K), complex=True, name=f"w{j}") for j in range(H)]
+        self.rate_bound = self.shape.get("rate_bound", "log_sinr")
+        if self.rate_bound not in RATE_BOUNDS:
+            raise ValueError(f"rate_bound must be one of {RATE_BOUNDS}, not {self.rate_bound!r}")
+        log_sinr = self.rate_bound == "log_sinr"
+        # x[j][:, k] = [Re w_jk; Im w_jk]
+        self.x = [cp.Variable((2 * N, K), name=f"w{j}") for j in range(H)]
+        self.lam = cp.Variable((H, K)) if log_sinr else None  # lambda_jk <= ln Re(l_jk w_jk)
         self.Rv = cp.Variable((H, K))  # lower bounds of R_k
         self.Cv = cp.Variable((H, K))  # upper bounds of C_e,k
         self.sr = cp.Variable((H, K), nonneg=True)  # slack of R_k >= R_min
         self.sc = cp.Variable((H, K), nonneg=True)  # slack of C_e,k <= R_max
-        # rows of slot j, user k at index j K + k
+        # Row (j, k) of a "lin" parameter is row j K + k; of an "amp" parameter rows 2(j K + k) + {0, 1}.
         p = self.par = {
-            "La": cp.Parameter((H * K, N), complex=True),  # (conj(a^n)/I^n) h_jk^H: Re(La w) = Re(conj(a^n) a)/I^n
-            "Bi": cp.Parameter((H * K, N), complex=True),  # sqrt(cI) h_jk^H, cI = |a^n|^2/(I^n)^2
-            "kL": cp.Parameter((H, K)),  # -cI (|h^H m|^2 + 1)
-            "Ge": cp.Parameter((H * K, N), complex=True),  # sqrt(1/((1 + x^n)(F + 1) ln2)) g_j^H
+            # log_sinr: Re-row of l_jk (unit norm); qol: Re-row of conj(a^n) h^H / I^n
+            "lin": cp.Parameter((H * K, 2 * N)),
+            # log_sinr: sqrt(beta / I^n) h^H; qol: sqrt(|a^n|^2 / I^n^2) h^H  (amplitude rows)
+            "Bi": cp.Parameter((2 * H * K, 2 * N)),
+            "beta": cp.Parameter((H, K), nonneg=True),  # x^n / ((1 + x^n) ln2) (log_sinr only)
+            "kL": cp.Parameter((H, K)),
+            "Ge": cp.Parameter((2 * H * K, 2 * N)),  # sqrt(1 / ((1 + x^n)(F + 1) ln2)) g^H
             "kapE": cp.Parameter((H, K)),
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k |w_jk|^2
             "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max
@@ -80,22 +136,29 @@ class VectorBeamformingProblem(Subproblem):
             "r_max": cp.Parameter(),
         }
         cons, cost = [], 0
-        self.rate_lb, self.eve_ub = [], []  # the bounds' right-hand sides, kept for tests
-        self.sinr_lb = []  # the tangent of |a|^2 / I, kept for tests
+        # The bounds' right-hand sides, kept for tests; s_hat[j] = Re(l_jk w_jk) (log_sinr),
+        # sinr_lb[j] the tangent of |a|^2/I (qol).
+        self.rate_lb, self.eve_ub, self.s_hat, self.sinr_lb = [], [], [], []
         for j in range(H):
-            w = self.w[j]
-            sinr, eve = [], []
+            x = self.x[j]
+            lin, interference, eve = [], [], []
             for k in range(K):
                 row = j * K + k
+                amp = slice(2 * row, 2 * row + 2)
                 others = [r for r in range(K) if r != k]
-                interference = cp.sum_squares(p["Bi"][row] @ w[:, others]) if others else 0.0
-                sinr.append(2.0 * cp.real(p["La"][row] @ w[:, k]) - interference)
-                eve.append(abs2(p["Ge"][row] @ w[:, k]))
-            sinr = cp.hstack(sinr) + p["kL"][j]
-            self.sinr_lb.append(sinr)
-            self.rate_lb.append(cp.log(1.0 + sinr) / LN2)
+                lin.append(p["lin"][row] @ x[:, k])
+                interference.append(cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0))
+                eve.append(cp.sum_squares(p["Ge"][amp] @ x[:, k]))
+            lin, interference = cp.hstack(lin), cp.hstack(interference)
+            if log_sinr:
+                self.s_hat.append(lin)
+                cons.append(self.lam[j] <= cp.log(lin))
+                self.rate_lb.append(2.0 * cp.multiply(p["beta"][j], self.lam[j]) - interference + p["kL"][j])
+            else:
+                self.sinr_lb.append(2.0 * lin - interference + p["kL"][j])  # the tangent of |a|^2/I
+                self.rate_lb.append(cp.log(1.0 + self.sinr_lb[j]) / LN2)
             self.eve_ub.append(cp.hstack(eve) + p["kapE"][j])
-            power = cp.sum_squares(w)
+            power = cp.sum_squares(x)
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], power <= p["budget"][j]]
             cost += p["w_tx"] * power
         cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
@@ -107,19 +170,33 @@ class VectorBeamformingProblem(Subproblem):
         h, g = normalised_rows(it, data)  # (H, K, N), (H, N)
         w = rank_one_vector(it.W)  # (H, K, N)
         amp = np.einsum("jka,jra->jkr", h, w)  # h_jk^H w_jr
-        own = np.einsum("jkk->jk", amp)
+        own = np.einsum("jkk->jk", amp)  # a^n
+        a2 = np.abs(own) ** 2
         # the fixed AN enters through M itself: exact for any M, |h^H m|^2 for M = m m^H
         bM = received(h, it.M[:, None])  # (H, K)
-        In = np.sum(np.abs(amp) ** 2, axis=2) - np.abs(own) ** 2 + bM + 1.0  # >= 1
+        In = np.sum(np.abs(amp) ** 2, axis=2) - a2 + bM + 1.0  # >= 1
+        xn = a2 / In  # SINR^n
+        if self.rate_bound == "log_sinr":
+            beta = xn / ((1.0 + xn) * LN2)
+            hnorm = np.linalg.norm(h, axis=-1)
+            # 2 beta ln(|h| / |a^n|): -> 0 as a^n -> 0 (beta ~ |a^n|^2), and 0 at a^n = 0
+            log_ratio = np.where(a2 > 0.0, np.log(hnorm) - 0.5 * np.log(np.where(a2 > 0.0, a2, 1.0)), 0.0)
+            lin = (_phase(own) / hnorm)[..., None] * h
+            coef = beta / In
+            p["beta"].value = beta
+            p["kL"].value = np.log2(1.0 + xn) + 2.0 * beta * log_ratio + beta * (1.0 - (bM + 1.0) / In)
+        else:
+            lin = (np.conj(own) / In)[..., None] * h
+            coef = a2 / In**2
+            p["beta"].value = np.zeros((H, K))
+            p["kL"].value = -coef * (bM + 1.0)
+        p["lin"].value = real_part_row(lin).reshape(H * K, -1)
+        p["Bi"].value = amplitude_rows(np.sqrt(coef)[..., None] * h).reshape(2 * H * K, -1)
         f = received(g, it.M)  # |g^H m|^2
-        x = np.abs(np.einsum("ja,jka->jk", g, w)) ** 2 / (f[:, None] + 1.0)
-        cI = np.abs(own) ** 2 / In**2
-        invE = 1.0 / ((1.0 + x) * (f[:, None] + 1.0) * LN2)
-        p["La"].value = ((np.conj(own) / In)[..., None] * h).reshape(H * K, -1)
-        p["Bi"].value = (np.sqrt(cI)[..., None] * h).reshape(H * K, -1)
-        p["kL"].value = -cI * (bM + 1.0)
-        p["Ge"].value = (np.sqrt(invE)[..., None] * g[:, None]).reshape(H * K, -1)
-        p["kapE"].value = np.log2(1.0 + x) - x / ((1.0 + x) * LN2)
+        xe = np.abs(np.einsum("ja,jka->jk", g, w)) ** 2 / (f[:, None] + 1.0)
+        invE = 1.0 / ((1.0 + xe) * (f[:, None] + 1.0) * LN2)
+        p["Ge"].value = amplitude_rows(np.sqrt(invE)[..., None] * g[:, None]).reshape(2 * H * K, -1)
+        p["kapE"].value = np.log2(1.0 + xe) - xe / ((1.0 + xe) * LN2)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w
@@ -128,8 +205,21 @@ class VectorBeamformingProblem(Subproblem):
         p["r_min"].value = data.r_min
         p["r_max"].value = data.r_max
 
+    def beams(self) -> np.ndarray:
+        """The solution's beams w (H, K, N)."""
+        return np.array([unstack_real(np.asarray(xj.value)).T for xj in self.x])
+
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
-        w = np.array([np.asarray(wj.value).T for wj in self.w])  # (H, K, N)
+        w = self.beams()
         new.W = np.einsum("jka,jkb->jkab", w, np.conj(w))
         return new
+
+    def load_point(self, w: np.ndarray) -> None:
+        """Assign beams w (H, K, N), and lambda at its largest feasible value, to evaluate the bounds."""
+        for j in range(self.H):
+            self.x[j].value = stack_real(w[j]).T
+        if self.lam is not None:
+            s = np.array([np.asarray(e.value, dtype=float) for e in self.s_hat])
+            with np.errstate(divide="ignore"):  # -inf outside the domain: the bound is -inf there
+                self.lam.value = np.where(s > 0.0, np.log(np.where(s > 0.0, s, 1.0)), -np.inf)

@@ -21,9 +21,10 @@ iterate below it (e.g. m^n = 0, whose tangent 0 >= floor is infeasible) the
 floor's tangent is taken at m^n scaled up to the floor, or at the AN aimed at
 the eavesdropper if m^n = 0: still an inner bound of the true constraint.
 
-DPP (SPEC §13) without auxiliary variables: tangent coefficients are folded
-into complex Parameter rows (e.g. invI |h^H m|^2 = |(sqrt(invI) h^H) m|^2), so
-parameters only multiply m linearly inside parameter-free atoms.
+The variable is real, [Re m; Im m] (2N), as in the vector P5; tangent
+coefficients are folded into real Parameter rows (e.g. invI |h^H m|^2 =
+|sqrt(invI) h^H m|^2), so parameters only multiply m linearly inside
+parameter-free atoms (DPP, SPEC §13).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from .base import LN2, Subproblem
 from .beamforming import transmit_budget
-from .vector_beams import abs2, normalised_rows, received
+from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
 TINY_AN = 1e-12  # |m^n|^2 [W] below which m^n counts as zero for the floor's tangent
 
@@ -63,22 +64,22 @@ class VectorNoiseProblem(Subproblem):
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
-        self.m = [cp.Variable(N, complex=True, name=f"m{j}") for j in range(H)]
+        self.x = [cp.Variable(2 * N, name=f"m{j}") for j in range(H)]  # [Re m_j; Im m_j]
         self.Rv = cp.Variable((H, K))
         self.Cv = cp.Variable((H, K))
         self.sr = cp.Variable((H, K), nonneg=True)
         self.sc = cp.Variable((H, K), nonneg=True)
-        # rows of slot j, user k at index j K + k
+        # Row (j, k) of a Re-row parameter is row j K + k; of an amplitude parameter rows 2(j K + k) + {0, 1}.
         p = self.par = {
-            "Lz": cp.Parameter((H * K, N), complex=True),  # conj(z^n) h_jk^H: Re(Lz m) = Re(conj(z^n) z)
+            "Lz": cp.Parameter((H * K, 2 * N)),  # Re-rows of conj(z^n) h_jk^H: Lz m = Re(conj(z^n) z)
             "c0": cp.Parameter((H, K)),  # c_k - |z^n|^2
-            "Bi": cp.Parameter((H * K, N), complex=True),  # sqrt(1/(I^n ln2)) h_jk^H
+            "Bi": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(I^n ln2)) h_jk^H
             "kapI": cp.Parameter((H, K)),
-            "Ge": cp.Parameter((H * K, N), complex=True),  # sqrt(1/(E^n ln2)) g_j^H
+            "Ge": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(E^n ln2)) g_j^H
             "kapE": cp.Parameter((H, K)),
-            "Lu": cp.Parameter((H, N), complex=True),  # conj(u^n) g_j^H
+            "Lu": cp.Parameter((H, 2 * N)),  # Re-rows of conj(u^n) g_j^H
             "f0": cp.Parameter(H),  # 1 - |u^n|^2
-            "cm": cp.Parameter((H, N), complex=True),  # conj(m^), 0 without floor
+            "cm": cp.Parameter((H, 2 * N)),  # [Re m^; Im m^]: cm x = Re(m^H m); 0 without floor
             "km": cp.Parameter(H),  # -|m^|^2, 0 without floor
             "budget": cp.Parameter(H, nonneg=True),  # cap on |m_j|^2
             "an_min": cp.Parameter(nonneg=True),
@@ -91,16 +92,16 @@ class VectorNoiseProblem(Subproblem):
         cons, cost = [], 0
         self.rate_lb, self.eve_ub, self.an_lb = [], [], []  # kept for tests
         for j in range(H):
-            mj = self.m[j]
-            rows = slice(j * K, (j + 1) * K)
-            log_T = cp.log(p["c0"][j] + 2.0 * cp.real(p["Lz"][rows] @ mj)) / LN2
-            tan_I = cp.hstack([abs2(p["Bi"][j * K + k] @ mj) for k in range(K)])
-            tan_E = cp.hstack([abs2(p["Ge"][j * K + k] @ mj) for k in range(K)])
-            log_F = cp.log(p["f0"][j] + 2.0 * cp.real(p["Lu"][j] @ mj)) / LN2
+            x = self.x[j]
+            amp = [slice(2 * (j * K + k), 2 * (j * K + k) + 2) for k in range(K)]
+            log_T = cp.log(p["c0"][j] + 2.0 * (p["Lz"][j * K:(j + 1) * K] @ x)) / LN2
+            tan_I = cp.hstack([cp.sum_squares(p["Bi"][a] @ x) for a in amp])
+            tan_E = cp.hstack([cp.sum_squares(p["Ge"][a] @ x) for a in amp])
+            log_F = cp.log(p["f0"][j] + 2.0 * (p["Lu"][j] @ x)) / LN2
             self.rate_lb.append(log_T - tan_I + p["kapI"][j])
             self.eve_ub.append(tan_E + p["kapE"][j] - log_F)
-            self.an_lb.append(2.0 * cp.real(p["cm"][j] @ mj) + p["km"][j])
-            power = cp.sum_squares(mj)
+            self.an_lb.append(2.0 * (p["cm"][j] @ x) + p["km"][j])
+            power = cp.sum_squares(x)
             cons += [
                 self.Rv[j] <= self.rate_lb[j],
                 self.Cv[j] >= self.eve_ub[j],
@@ -129,15 +130,15 @@ class VectorNoiseProblem(Subproblem):
         an_min = data.an_min_w
         floor = an_min > 0.0  # without a floor its tangent is switched off: 0 >= 0
         m_hat = floor_expansion_point(m, g, an_min) if floor else np.zeros_like(m)
-        p["cm"].value = np.conj(m_hat)
+        p["cm"].value = stack_real(m_hat)
         p["km"].value = -np.sum(np.abs(m_hat) ** 2, axis=-1)
-        p["Lz"].value = (np.conj(z)[..., None] * h).reshape(H * K, -1)
+        p["Lz"].value = real_part_row(np.conj(z)[..., None] * h).reshape(H * K, -1)
         p["c0"].value = c - np.abs(z) ** 2
-        p["Bi"].value = (np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(H * K, -1)
+        p["Bi"].value = amplitude_rows(np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(2 * H * K, -1)
         p["kapI"].value = -d / (In * LN2) - np.log2(In) + 1.0 / LN2
-        p["Ge"].value = (np.sqrt(1.0 / (En * LN2))[..., None] * g[:, None]).reshape(H * K, -1)
+        p["Ge"].value = amplitude_rows(np.sqrt(1.0 / (En * LN2))[..., None] * g[:, None]).reshape(2 * H * K, -1)
         p["kapE"].value = np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2
-        p["Lu"].value = np.conj(u)[:, None] * g
+        p["Lu"].value = real_part_row(np.conj(u)[:, None] * g)
         p["f0"].value = 1.0 - np.abs(u) ** 2
         tr_W = np.real(np.einsum("jkii->j", it.W))
         p["budget"].value = np.maximum(an_min, transmit_budget(it, data) - tr_W)
@@ -148,8 +149,17 @@ class VectorNoiseProblem(Subproblem):
         p["r_min"].value = data.r_min
         p["r_max"].value = data.r_max
 
+    def noise(self) -> np.ndarray:
+        """The solution's AN vectors m (H, N)."""
+        return np.array([unstack_real(np.asarray(xj.value)) for xj in self.x])
+
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
-        m = np.array([np.asarray(mj.value) for mj in self.m])  # (H, N)
+        m = self.noise()
         new.M = np.einsum("ja,jb->jab", m, np.conj(m))
         return new
+
+    def load_point(self, m: np.ndarray) -> None:
+        """Assign AN vectors m (H, N), to evaluate the bounds there."""
+        for j in range(self.H):
+            self.x[j].value = stack_real(m[j])
