@@ -23,11 +23,21 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
-figures:
-	@echo "make figures: not yet (issue 5, the paper's figures, has not landed)" >&2; exit 1
+FIGURES := fig2 fig3 fig4 fig5 fig6 fig7
 
-bench:
-	@echo "make bench: not yet (issue 6, the benchmark, has not landed)" >&2; exit 1
+# The paper's Figs. 2-7: run the six scenarios (2 workers; a rerun resumes and
+# skips finished cases), then draw figures/figN.png from the stored results.
+figures: $(STAMP)
+	@for f in $(FIGURES); do \
+		echo "== scenarios/$$f.toml"; \
+		$(BIN)/uavsec run scenarios/$$f.toml --out results --workers 2 || exit $$?; \
+	done
+	$(BIN)/uavsec plot results --out figures
+
+# Timing per MPC step, rebuild baseline, scaling grid, throughput, sdp vs vector;
+# prints the tables and writes bench/results.md (about 10 minutes on 2 cores).
+bench: $(STAMP)
+	$(BIN)/python bench/run.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -93,8 +93,9 @@ def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
         full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
         tables, log = store.case_tables(full, swept), result.log
     except Exception:
+        solver = getattr(getattr(case, "scenario", None), "solver", None)
         row = store.failed_case_row(case.case_id, case.method, case.seed, dict(case.swept),
-                                    time.perf_counter() - start)
+                                    time.perf_counter() - start, getattr(solver, "method", None))
         tables, log = store.case_tables(CaseResult(row), swept), _failure_log(case, traceback.format_exc())
     status = tables["cases"].column("status")[0].as_py()
     return CaseOutcome(case.case_id, status, tables, log)

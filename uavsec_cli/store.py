@@ -185,11 +185,13 @@ def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str,
     return out
 
 
-def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float) -> dict:
+def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float,
+                    method_solver: str | None = None) -> dict:
     """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
     row = {name: math.nan for name in CASES_COLUMNS}
     row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
-               n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan)
+               n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan,
+               method_solver=method_solver)
     row.update(swept)
     return row
 

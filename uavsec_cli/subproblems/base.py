@@ -48,11 +48,15 @@ def _finite(variables) -> bool:
     return all(v.value is not None and np.all(np.isfinite(v.value)) for v in variables)
 
 
-def _usable(problem: cp.Problem, variables) -> bool:
-    """A finite solution; an inaccurate one must also (nearly) satisfy every constraint."""
+def _usable(problem: cp.Problem, variables, solver: str) -> bool:
+    """A finite solution; an inaccurate SCS one must also (nearly) satisfy every constraint.
+
+    Clarabel's "inaccurate" (AlmostSolved) already meets its reduced tolerances;
+    SCS's can be far from feasible, so it is checked against the constraints.
+    """
     if problem.status not in ACCEPTED or not _finite(variables):
         return False
-    if problem.status == cp.OPTIMAL:
+    if problem.status == cp.OPTIMAL or solver == "CLARABEL":
         return True
     worst = max((float(np.max(c.violation(), initial=0.0)) for c in problem.constraints), default=0.0)
     return worst <= INACCURATE_MAX_VIOLATION
@@ -63,21 +67,27 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
 
     Returns (status, summed solver time, ok, solver name). Never raises on a
     solver failure: the caller keeps its previous iterate and records the status.
+    The status names every failed attempt before the one accepted, e.g.
+    ``"optimal (SCS after CLARABEL:SolverError, CLARABEL:SolverError)"``. An
+    attempt that raises reports no solver time; its wall time is counted instead.
     """
     solver_s = 0.0
     statuses = []
     for solver, opts, warm in attempts:
+        t0 = time.perf_counter()
         try:
             with warnings.catch_warnings():  # the status is recorded; the warning adds nothing
                 warnings.simplefilter("ignore", UserWarning)
                 problem.solve(solver=solver, warm_start=warm, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+            solver_s += time.perf_counter() - t0
             statuses.append(f"{solver}:{type(exc).__name__}")
             continue
         stats = problem.solver_stats
         solver_s += float(stats.solve_time or 0.0) if stats is not None else 0.0
-        if _usable(problem, variables):
-            return problem.status, solver_s, True, solver
+        if _usable(problem, variables, solver):
+            status = problem.status if not statuses else f"{problem.status} ({solver} after {', '.join(statuses)})"
+            return status, solver_s, True, solver
         statuses.append(f"{solver}:{problem.status}")
     return "failed: " + ", ".join(statuses), solver_s, False, ""
 

@@ -1,0 +1,103 @@
+"""The paper's figure claims (SPEC §11), on the tiny CI variants in scenarios/ci/.
+
+Each variant is run through `uavsec run` (2 workers), then `uavsec plot` draws
+every figure from the stored results. The claims are checked numerically on
+the stored tables, and every PNG must exist and show something.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from uavsec_cli.cli import app
+from uavsec_cli.store import read_table
+
+CI = Path(__file__).resolve().parents[1] / "scenarios" / "ci"
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("results")
+    runner = CliRunner()
+    for fig in FIGURES:
+        res = runner.invoke(app, ["run", str(CI / f"{fig}.toml"), "--out", str(out), "--workers", "2"])
+        assert res.exit_code == 0, res.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def pngs(results, tmp_path_factory):
+    figdir = tmp_path_factory.mktemp("figures")
+    res = CliRunner().invoke(app, ["plot", str(results), "--out", str(figdir)])
+    assert res.exit_code == 0, res.output
+    return figdir
+
+
+def cases(results, name):
+    return read_table(results / f"ci-{name}", "cases")
+
+
+@pytest.mark.parametrize("fig", FIGURES)
+def test_every_figure_is_drawn_and_not_blank(pngs, fig):
+    img = mpimg.imread(pngs / f"{fig}.png")
+    assert img.shape[0] > 200 and img.shape[1] > 200
+    rgb = img[..., :3].reshape(-1, 3)
+    assert rgb.std() > 0.05  # not a flat image
+    assert len(np.unique((rgb * 255).astype(np.uint8), axis=0)) > 50  # lines, markers, text
+
+
+def test_fig2_phi_falls_over_rounds(results):
+    it = read_table(results / "ci-fig2", "iterations")
+    slot0 = it[it.slot == 0]
+    ends = slot0[slot0.stage == "P6"].penalized_objective.to_numpy()
+    assert ends[-1] < slot0.penalized_objective.iloc[0]
+    assert np.all(np.diff(ends) <= 1e-5 * np.abs(ends[:-1]))
+
+
+def test_fig3_secrecy_first_has_more_secrecy_and_altitude_range(results):
+    c = cases(results, "fig3")
+    s = read_table(results / "ci-fig3", "slots").merge(c[["case_id", "weights.secrecy"]], on="case_id")
+    speed, secrecy = sorted(c["weights.secrecy"])
+    by = c.set_index("weights.secrecy")
+    assert by.loc[secrecy, "mean_secrecy_bps_hz"] > by.loc[speed, "mean_secrecy_bps_hz"]
+    z_range = s.groupby("weights.secrecy").z_m.agg(lambda z: z.max() - z.min())
+    assert z_range[secrecy] > z_range[speed] + 50.0
+    assert bool(c.reached_goal.all())
+
+
+def test_fig4_bcd_misses_the_goal_where_online_mpc_reaches_it(results):
+    c = cases(results, "fig4")
+    tol = 50.0
+    online = c[c.method == "online_mpc"]
+    assert bool(online.reached_goal.all())
+    assert (c[c.method == "bcd"].final_distance_m > 4 * tol).all()
+    offline = c[c.method == "offline_mpc"].set_index("disturbance.forecast")
+    assert offline.loc["none", "final_distance_m"] > 2 * tol
+    assert offline.loc["exact", "final_distance_m"] == pytest.approx(online.final_distance_m.iloc[0], abs=1e-6)
+
+
+def test_fig5_every_disturbance_level_reaches_the_goal(results):
+    assert bool(cases(results, "fig5").reached_goal.all())
+
+
+def test_fig6_transmit_power_rises_with_an_and_falls_with_lower_r_max(results):
+    c = cases(results, "fig6")
+    by_an = c.groupby("limits.an_power_min_w").mean_transmit_power_w.mean()
+    assert by_an.is_monotonic_increasing and by_an.iloc[-1] > by_an.iloc[0]
+    by_rmax = c.groupby("limits.r_max_bps_hz").mean_transmit_power_w.mean()
+    assert by_rmax.iloc[0] < by_rmax.iloc[-1]  # the lower R_max uses less power
+
+
+def test_fig7_transmit_power_rises_with_users(results):
+    c = cases(results, "fig7")
+    by_k = c.groupby("users.count").mean_transmit_power_w.mean()
+    assert by_k.is_monotonic_increasing and by_k.iloc[-1] > by_k.iloc[0]
+    for _, g in c.groupby(["limits.an_power_min_w", "limits.r_max_bps_hz"]):
+        g = g.sort_values("users.count")
+        assert g.mean_transmit_power_w.iloc[-1] > g.mean_transmit_power_w.iloc[0]
