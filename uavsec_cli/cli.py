@@ -117,3 +117,8 @@ from . import cli_run  # noqa: E402  (cli_run imports this module lazily, inside
 
 app.command("run")(cli_run.run)
 app.command("show")(cli_run.show)
+
+# `plot` lives in cli_plot (the paper's figures from stored results).
+from . import cli_plot  # noqa: E402
+
+app.command("plot")(cli_plot.plot)

@@ -1,0 +1,727 @@
+"""The paper's figures (SPEC §11), one function per figure.
+
+Each ``figN(results)`` takes a loaded :class:`~uavsec_cli.plots.data.ResultSet`
+and returns a matplotlib :class:`~matplotlib.figure.Figure` on an Agg canvas
+(no pyplot, no GUI, nothing global). Nothing here runs an optimisation: every
+number drawn was read from the store.
+
+Conventions shared by all figures: SI axes with units; users are blue
+triangles ("user k"), the eavesdropper a red x, the start q_A a green circle,
+the goal q_B a gold star with its goal-tolerance circle dashed; where several
+seeds exist, a bold mean with a min–max band (or thin per-seed paths where a
+band has no meaning, e.g. a path in the plane).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib import ticker
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+
+from .data import ResultSet, Trajectory, band, group_cases, plain, sort_key, stack_trajectories
+
+# --------------------------------------------------------------------------- style
+
+STYLE = {
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.titleweight": "bold",
+    "axes.labelsize": 10,
+    "legend.fontsize": 9,
+    "legend.framealpha": 0.9,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "figure.titlesize": 13,
+    "figure.titleweight": "bold",
+    "axes.grid": True,
+    "grid.alpha": 0.35,
+    "grid.linestyle": ":",
+    "lines.linewidth": 1.9,
+    "savefig.dpi": 150,
+    "savefig.facecolor": "white",
+}
+
+USER_COLOUR = "tab:blue"
+EVE_COLOUR = "tab:red"
+START_COLOUR = "tab:green"
+GOAL_COLOUR = "gold"
+METHOD_COLOURS = {"online_mpc": "tab:purple", "bcd": "tab:brown", "offline_mpc": "tab:orange"}
+FORECAST_COLOURS = {"none": "#f4a261", "mean": "#e76f51", "exact": "#9c4a00"}  # offline_mpc shades
+METHOD_ORDER = ("bcd", "offline_mpc", "online_mpc")
+METHOD_STYLES = {"online_mpc": ("-", 3.4), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
+FIG2_MAX_CURVES = 8
+STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
+STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
+               "P5": "after P5.2 (beamforming)", "P6": "after P6.1 (AN)"}
+FORECAST_NAMES = {"none": "no forecast", "mean": "mean forecast", "exact": "exact forecast"}
+R_MAX_STYLES = ("-", "--", ":", "-.")
+R_MAX_MARKERS = ("o", "s", "D", "v", "P")
+
+KEY_NAMES = {  # (label, unit) of swept keys in legends
+    "weights.secrecy": (r"$\varpi_3$", ""),
+    "weights.distance": (r"$\varpi_1$", ""),
+    "weights.flight_power": (r"$\varpi_2$", ""),
+    "weights.transmit_power": (r"$\varpi_4$", ""),
+    "disturbance.std_m": (r"$\sigma_d$", "m"),
+    "disturbance.forecast": ("forecast", ""),
+    "mpc.horizon": (r"$N_p$", ""),
+    "users.count": ("K", ""),
+    "limits.an_power_min_w": ("AN floor", "W"),
+    "limits.r_max_bps_hz": (r"$R_{\max}$", "bps/Hz"),
+    "seed": ("seed", ""),
+}
+
+
+@contextmanager
+def style():
+    """The figures' rcParams (fonts, grid, dpi), for drawing and for saving."""
+    with matplotlib.rc_context(STYLE):
+        yield
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _sequential(n: int, cmap: str = "plasma") -> list:
+    """n colours from a perceptual colour map, avoiding its palest end."""
+    cm = matplotlib.colormaps[cmap]
+    return [cm(x) for x in (np.linspace(0.05, 0.78, n) if n > 1 else [0.05])]
+
+
+def format_value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, tuple):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    return str(value)
+
+
+def metres(value: float) -> str:
+    """A distance for a label: whole metres from 10 m up, else one decimal."""
+    return f"{value:.0f} m" if value >= 10 else f"{value:.1f} m"
+
+
+def key_label(key: str, value) -> str:
+    """``"$\\sigma_d$ = 5 m"`` for one key and value."""
+    name, unit = KEY_NAMES.get(key, (key, ""))
+    if key == "method":
+        return str(value)
+    return f"{name} = {format_value(value)}" + (f" {unit}" if unit else "")
+
+
+def _varying(groups: Sequence[tuple[tuple, object]], keys: Sequence[str]) -> list[int]:
+    """Indices of the keys whose value differs between groups."""
+    return [i for i in range(len(keys)) if len({g[0][i] for g in groups}) > 1]
+
+
+def _footer_text(results: ResultSet, extra: str = "") -> str:
+    """Where the data came from, and what is not drawn."""
+    n = len(results.drawable)
+    parts = [f"results: {results.root}", f"{n} case{'s' if n != 1 else ''} drawn"]
+    if results.n_not_drawn:
+        parts.append(f"{results.n_not_drawn} failed or empty case(s) not drawn")
+    if extra:
+        parts.append(extra)
+    return " · ".join(parts)
+
+
+def _footer(fig: Figure, results: ResultSet, extra: str = "") -> None:
+    """A small grey line at the bottom of a figure without a legend strip."""
+    fig.supxlabel(_footer_text(results, extra), x=0.005, ha="left", fontsize=7.5, color="0.45")
+
+
+LEGEND_ROW_IN = 0.25  # height of one legend row [inch]
+MARKER_COUNT = 5  # users, eavesdropper, start, goal, tolerance
+
+
+def _legend_rows(n_series: int) -> int:
+    return max(2, math.ceil(n_series / 3))
+
+
+def _plain_log_labels(ax) -> None:
+    """Log-axis tick labels as plain numbers (30, not 3 x 10^1)."""
+    ax.yaxis.set_major_formatter(ticker.LogFormatter(labelOnlyBase=False))
+    ax.yaxis.set_minor_formatter(ticker.LogFormatter(labelOnlyBase=False, minor_thresholds=(1.2, 0.6)))
+
+
+def _with_strip(width: float, height: float, n_series: int):
+    """A figure of panels (``main``, ``height`` inches) above a strip for the legend and footer."""
+    strip_h = _legend_rows(n_series) * LEGEND_ROW_IN + 0.38
+    fig = _new_figure(width, height + strip_h)
+    main, strip = fig.subfigures(2, 1, height_ratios=[height, strip_h])
+    return fig, main, strip
+
+
+def _legend_strip(strip, series_handles: list, marker_handles: Sequence, footer: str) -> None:
+    """The legend (series in the first columns, then the map markers) and the footer line."""
+    rows = _legend_rows(len(series_handles))
+    blank = Line2D([], [], ls="", label=" ")
+
+    def padded(handles):  # columns fill top to bottom: pad each group to whole columns
+        cols = math.ceil(len(handles) / rows)
+        return list(handles) + [blank] * (cols * rows - len(handles)), cols
+
+    left, n_left = padded(series_handles)
+    right, n_right = padded(marker_handles)
+    handles = left + right
+    strip.legend(handles, [h.get_label() for h in handles], loc="upper center", ncols=n_left + n_right,
+                 frameon=False, columnspacing=2.2, borderaxespad=0.2)
+    strip.text(0.004, 0.03, footer, ha="left", va="bottom", fontsize=7.5, color="0.45")
+
+
+# --------------------------------------------------------------------------- map markers
+
+
+def _geometry(results: ResultSet, case_id: str | None = None):
+    """Users, eavesdropper, start, goal and goal tolerance of (a case of) the scenario."""
+    sc = results.case_scenario(case_id) if case_id else results.scenario
+    users = np.array([u.position_m for u in sc.users], float).reshape(-1, 2)
+    return (users, np.array(sc.eavesdropper.position_m, float), np.array(sc.uav.start_m, float),
+            np.array(sc.uav.goal_m, float), float(sc.mpc.goal_tolerance_m), sc)
+
+
+def _marker_handles(tol: float) -> list:
+    return [
+        Line2D([], [], ls="", marker="^", ms=9, color=USER_COLOUR, mec="k", mew=0.6, label="users"),
+        Line2D([], [], ls="", marker="x", ms=9, mew=2.5, color=EVE_COLOUR, label="eavesdropper"),
+        Line2D([], [], ls="", marker="o", ms=8, color=START_COLOUR, mec="k", mew=0.6, label="start $q_A$"),
+        Line2D([], [], ls="", marker="*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, label="goal $q_B$"),
+        Line2D([], [], ls="--", color="0.25", lw=1.2, label=f"goal tolerance ({tol:g} m)"),
+    ]
+
+
+def _mark_top(ax, geo) -> None:
+    """Users, eavesdropper, start, goal and tolerance circle in the x-y plane."""
+    users, eve, start, goal, tol, _ = geo
+    ax.scatter(users[:, 0], users[:, 1], marker="^", s=80, color=USER_COLOUR, edgecolor="k",
+               linewidth=0.6, zorder=6)
+    for k, (x, y) in enumerate(users):
+        ax.annotate(f"user {k + 1}", (x, y), xytext=(6, 6), textcoords="offset points",
+                    fontsize=8.5, color=USER_COLOUR, zorder=7)
+    ax.scatter([eve[0]], [eve[1]], marker="x", s=90, linewidth=2.5, color=EVE_COLOUR, zorder=6)
+    ax.annotate("eavesdropper", eve[:2], xytext=(6, -12), textcoords="offset points", fontsize=8.5,
+                color=EVE_COLOUR, zorder=7)
+    ax.plot(*start[:2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
+    ax.plot(*goal[:2], "*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, zorder=7)
+    ax.add_patch(Circle(goal[:2], tol, fill=False, ls="--", ec="0.25", lw=1.2, zorder=5))
+
+
+def _mark_profile_x(ax, geo) -> None:
+    """Start, goal, tolerance circle in the x-z plane; users and eavesdropper along x (bottom)."""
+    users, eve, start, goal, tol, sc = geo
+    strip = ax.get_xaxis_transform()  # x in data, y in axes fraction
+    ax.scatter(users[:, 0], np.full(len(users), 0.04), marker="^", s=70, color=USER_COLOUR,
+               edgecolor="k", linewidth=0.6, transform=strip, zorder=6, clip_on=False)
+    for k, x in enumerate(users[:, 0]):
+        ax.text(x, 0.09, f"user {k + 1}", transform=strip, fontsize=8, color=USER_COLOUR,
+                ha="center", va="bottom")
+    ax.scatter([eve[0]], [0.04], marker="x", s=80, linewidth=2.5, color=EVE_COLOUR, transform=strip,
+               zorder=6, clip_on=False)
+    ax.plot(start[0], start[2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
+    ax.plot(goal[0], goal[2], "*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, zorder=7)
+    ax.add_patch(Circle((goal[0], goal[2]), tol, fill=False, ls="--", ec="0.25", lw=1.2, zorder=5))
+    _altitude_limits(ax, sc)
+
+
+def _altitude_limits(ax, sc) -> None:
+    """Z_min and Z_max as grey lines; the altitude axis shows the whole band with room below."""
+    z_lo, z_hi = sc.limits.z_min_m, sc.limits.z_max_m
+    for z, name in ((z_lo, r"$Z_{\min}$"), (z_hi, r"$Z_{\max}$")):
+        ax.axhline(z, color="0.55", lw=1.0, ls="-.", zorder=1)
+        ax.text(1.0, z, f" {name}", transform=ax.get_yaxis_transform(), fontsize=8, color="0.4",
+                va="center", ha="left", clip_on=False)
+    span = z_hi - z_lo
+    ax.set_ylim(z_lo - 0.22 * span, z_hi + 0.08 * span)
+
+
+# --------------------------------------------------------------------------- trajectory series
+
+
+@dataclass
+class Series:
+    """One curve of a trajectory figure: a group of cases that differ only by seed."""
+
+    label: str
+    colour: object
+    trajectories: list[Trajectory]
+    slot_s: float
+    goal: np.ndarray
+    ls: str = "-"
+    lw: float = 2.1
+
+    @property
+    def stacked(self) -> tuple[np.ndarray, np.ndarray]:
+        return stack_trajectories(self.trajectories, self.slot_s)
+
+    @property
+    def final_distances(self) -> np.ndarray:
+        return np.array([np.linalg.norm(tr.end - self.goal) for tr in self.trajectories])
+
+    @property
+    def several(self) -> bool:
+        return len(self.trajectories) > 1
+
+    def handle(self) -> Line2D:
+        return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, label=self.label)
+
+
+def _series(results: ResultSet, groups, labels: Sequence[str], colours: Sequence,
+            styles: Sequence[tuple[str, float]] | None = None) -> list[Series]:
+    out = []
+    styles = styles or [("-", 2.1)] * len(groups)
+    for (_, rows), label, colour, (ls, lw) in zip(groups, labels, colours, styles):
+        trajs = [t for t in (results.trajectory(cid) for cid in rows["case_id"]) if t is not None]
+        if not trajs:
+            continue
+        first = rows["case_id"].iloc[0]
+        goal = np.array(results.case_scenario(first).uav.goal_m, float)
+        n = len(trajs)
+        out.append(Series(label + (f" ({n} seeds)" if n > 1 else ""), colour, trajs,
+                          results.slot_s(first), goal, ls, lw))
+    return out
+
+
+def _path(ax, s: Series, xi: int, yi: int, with_points: bool = True) -> Line2D:
+    """One series in a plane of the coordinates: thin per-seed lines and a bold mean."""
+    t, q = s.stacked
+    if s.several:
+        for tr in s.trajectories:
+            ax.plot(tr.q_m[:, xi], tr.q_m[:, yi], color=s.colour, lw=0.7, alpha=0.35, zorder=3)
+    mean = q.mean(axis=0)
+    (line,) = ax.plot(mean[:, xi], mean[:, yi], color=s.colour, lw=s.lw, ls=s.ls, zorder=4,
+                      marker="." if with_points and len(mean) <= 60 else None, ms=4, label=s.label)
+    ax.plot(mean[-1, xi], mean[-1, yi], "o", ms=7, mfc="white", mec=s.colour, mew=2, zorder=8)
+    return line
+
+
+def _against_time(ax, s: Series, values: np.ndarray) -> Line2D:
+    """values (seeds, n) against time: the mean, with a min–max band over seeds."""
+    t, _ = s.stacked
+    if s.several:
+        ax.fill_between(t, values.min(axis=0), values.max(axis=0), color=s.colour, alpha=0.18, lw=0)
+    (line,) = ax.plot(t, values.mean(axis=0), color=s.colour, ls=s.ls, lw=s.lw, label=s.label)
+    return line
+
+
+def _top_view(ax, series: Sequence[Series], geo) -> None:
+    for s in series:
+        _path(ax, s, 0, 1)
+    _mark_top(ax, geo)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Top view (x–y)")
+
+
+def _profile_x(ax, series: Sequence[Series], geo) -> None:
+    for s in series:
+        _path(ax, s, 0, 2)
+    _mark_profile_x(ax, geo)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("altitude z [m]")
+    ax.set_title("Altitude profile z(x)")
+
+
+def _profile_t(ax, series: Sequence[Series], geo) -> None:
+    for s in series:
+        _, q = s.stacked
+        _against_time(ax, s, q[:, :, 2])
+    _altitude_limits(ax, geo[5])
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("altitude z [m]")
+    ax.set_title("Altitude profile z(t)")
+
+
+MIN_LOG_M = 0.5  # distances are drawn on a log axis, floored here [m]
+
+
+def _distance_t(ax, series: Sequence[Series], geo) -> None:
+    """Distance to the goal against time (log axis), with the goal tolerance."""
+    tol = geo[4]
+    for s in series:
+        _, q = s.stacked
+        _against_time(ax, s, np.maximum(np.linalg.norm(q - s.goal, axis=2), MIN_LOG_M))
+    ax.axhline(tol, color="0.25", ls="--", lw=1.2)
+    ax.text(0.01, tol, f"goal tolerance {tol:g} m", transform=ax.get_yaxis_transform(),
+            fontsize=8, color="0.3", va="bottom")
+    ax.set_yscale("log")
+    _plain_log_labels(ax)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"distance to goal $\|q - q_B\|$ [m]")
+    ax.set_title("Distance to the goal")
+
+
+def _final_distance_bars(ax, series: Sequence[Series], geo) -> None:
+    """Final distance to the goal per series: bars (mean) with min–max over seeds, values written."""
+    tol = geo[4]
+    y = np.arange(len(series))[::-1]
+    for yi, s in zip(y, series):
+        d = s.final_distances
+        mean = float(d.mean())
+        xerr = [[mean - d.min()], [d.max() - mean]] if s.several else None
+        ax.barh(yi, mean, height=0.62, color=s.colour, alpha=0.85, edgecolor="k", lw=0.6,
+                hatch="//" if s.ls != "-" else None, xerr=xerr, capsize=4,
+                error_kw=dict(lw=1.1, ecolor="0.2"))
+        ax.annotate(metres(mean), (max(mean, d.max()), yi), xytext=(4, 0), textcoords="offset points",
+                    va="center", fontsize=8.5, fontweight="bold", color="0.15")
+    ax.axvline(tol, color="0.25", ls="--", lw=1.2)
+    ax.set_yticks(y, [_short(s.label) for s in series], fontsize=8.5)
+    ax.grid(axis="y", visible=False)
+    ax.margins(x=0.22)
+    ax.set_xlim(left=0)
+    ax.set_xlabel(r"final distance to goal $\|q(n) - q_B\|$ [m]")
+    ax.set_title("Final distance to the goal")
+
+
+def _short(label: str) -> str:
+    """A series label for a tick: without ': final ...', the first bracket on a new line."""
+    return label.split(": final")[0].replace(" (", "\n(", 1)
+
+
+def _distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance of each point to a polyline (minimum over its segments) [m]."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    rel = points[..., None, :] - a  # (..., segments, 3)
+    u = np.clip(np.einsum("...sj,sj->...s", rel, ab) / length2, 0.0, 1.0)
+    nearest = a + u[..., None] * ab
+    return np.linalg.norm(points[..., None, :] - nearest, axis=-1).min(axis=-1)
+
+
+def _deviation_t(ax, series: Sequence[Series], reference: np.ndarray, ref_label: str) -> None:
+    """Each series' distance to a reference path against time (mean, min–max over seeds)."""
+    for s in series:
+        _, q = s.stacked
+        _against_time(ax, s, _distance_to_path(q, reference))
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("distance to the reference path [m]")
+    ax.set_title(f"Deviation from {ref_label}")
+
+
+def _view_3d(ax, series: Sequence[Series], geo) -> None:
+    users, eve, start, goal, tol, sc = geo
+    for s in series:
+        _, q = s.stacked
+        mean = q.mean(axis=0)
+        if s.several:
+            for tr in s.trajectories:
+                ax.plot(*tr.q_m.T, color=s.colour, lw=0.6, alpha=0.3)
+        ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls)
+        ax.plot(mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8)
+        ax.plot(*mean[-1], "o", ms=6, mfc="white", mec=s.colour, mew=2)
+    ax.scatter(users[:, 0], users[:, 1], np.zeros(len(users)), marker="^", s=70, color=USER_COLOUR,
+               edgecolor="k", linewidth=0.6, depthshade=False)
+    for k, (x, y) in enumerate(users):
+        ax.text(x, y, 0, f"  user {k + 1}", fontsize=8, color=USER_COLOUR)
+    ax.scatter([eve[0]], [eve[1]], [0], marker="x", s=80, linewidth=2.5, color=EVE_COLOUR,
+               depthshade=False)
+    ax.text(eve[0], eve[1], 0, "  eavesdropper", fontsize=8, color=EVE_COLOUR)
+    for p, m, c, ms in ((start, "o", START_COLOUR, 8), (goal, "*", GOAL_COLOUR, 15)):
+        ax.plot([p[0]], [p[1]], [p[2]], m, ms=ms, color=c, mec="k", mew=0.6)
+        ax.plot([p[0], p[0]], [p[1], p[1]], [0, p[2]], color="0.5", lw=0.8, ls="--")
+    phi = np.linspace(0, 2 * np.pi, 80)
+    ax.plot(goal[0] + tol * np.cos(phi), goal[1] + tol * np.sin(phi), np.full_like(phi, goal[2]),
+            color="0.25", ls="--", lw=1.1)
+    ax.set_zlim(0, sc.limits.z_max_m * 1.05)
+    ax.set_xlabel("x [m]", labelpad=8)
+    ax.set_ylabel("y [m]", labelpad=8)
+    ax.set_zlabel("z [m]", labelpad=1)
+    ax.set_box_aspect((2.4, 1.2, 0.9), zoom=0.98)
+    ax.view_init(elev=24, azim=-62)
+    ax.set_title("3-D trajectory (dotted: ground track)")
+
+
+# --------------------------------------------------------------------------- fig 2
+
+
+def fig2(results: ResultSet) -> Figure:
+    """J and Φ against the inner iteration at slot 0, one curve per case."""
+    cases = results.drawable
+    keys = ["method", *results.swept_keys, "seed"]
+    groups = [(tuple(plain(row[k]) for k in keys), row)
+              for _, row in results.with_keys(keys, cases).iterrows()]
+    groups.sort(key=lambda g: sort_key(g[0]))
+    left_out = max(0, len(groups) - FIG2_MAX_CURVES)
+    groups = groups[:FIG2_MAX_CURVES]
+    varying = _varying(groups, keys)
+    colours = matplotlib.colormaps["tab10"].colors
+    fig = _new_figure(9.5, 7.2)
+    ax_j, ax_phi = fig.subplots(2, 1, sharex=True)
+    max_iter = 0
+    handles, phi = [], []
+    for n, (values, row) in enumerate(groups):
+        it = results.iterations_at(row["case_id"], 0)
+        if it.empty:
+            continue
+        colour = colours[n % len(colours)]
+        label = ", ".join(key_label(keys[i], values[i]) for i in varying) or str(row["method"])
+        for ax, column in ((ax_j, "objective"), (ax_phi, "penalized_objective")):
+            ax.plot(it["step"], it[column], color=colour, lw=1.6, zorder=3)
+            for stage, marker in STAGE_MARKERS.items():
+                sel = it[it["stage"] == stage]
+                ax.plot(sel["step"], sel[column], ls="", marker=marker, ms=6.5, color=colour,
+                        mec="k", mew=0.5, zorder=4)
+        handles.append(Line2D([], [], color=colour, lw=1.6, label=label))
+        phi.extend(it["penalized_objective"])
+        max_iter = max(max_iter, int(it["iteration"].max()))
+    if not handles:
+        for ax in (ax_j, ax_phi):
+            ax.text(0.5, 0.5, "no iteration records at slot 0", transform=ax.transAxes,
+                    ha="center", va="center", color="0.4")
+    if phi and min(phi) > 0 and max(phi) / min(phi) > 3:
+        ax_phi.set_yscale("log")  # the first P5.2 removes most of the slack penalty
+        _plain_log_labels(ax_phi)
+        ax_phi.set_ylabel(r"penalised objective $\Phi$ (log scale)")
+    ticks = np.arange(0, max_iter + 1)
+    ax_phi.set_xticks(ticks, ["0\n(init)", *[str(t) for t in ticks[1:]]])
+    ax_phi.set_xlim(-0.15, max_iter + 0.15)
+    ax_phi.set_xlabel(r"inner iteration $\tau$ (within each: P4 $\rightarrow$ P5.2 $\rightarrow$ P6.1)")
+    ax_j.set_ylabel("objective J")
+    ax_j.set_title("Horizon objective J (exact model)")
+    if ax_phi.get_yscale() != "log":
+        ax_phi.set_ylabel(r"penalised objective $\Phi$")
+    ax_phi.set_title(r"Penalised objective $\Phi$ = J + rate-violation and rank-one penalties")
+    stage_handles = [Line2D([], [], ls="", marker=m, ms=6.5, color="0.6", mec="k", mew=0.5,
+                            label=STAGE_NAMES[s]) for s, m in STAGE_MARKERS.items()]
+    if len(handles) > 1:
+        ax_j.legend(handles=handles, loc="upper right", title="case")
+    ax_phi.legend(handles=stage_handles, loc="best", title="stage")
+    fig.suptitle("Fig. 2 — Convergence of the alternating optimisation at slot 0")
+    _footer(fig, results, f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)"
+            if left_out else "")
+    return fig
+
+
+# --------------------------------------------------------------------------- fig 3
+
+
+def fig3(results: ResultSet) -> Figure:
+    """Trajectories for several secrecy weights ϖ3: 3-D view, top view, altitude profile."""
+    key = "weights.secrecy"
+    others = [k for k in results.swept_keys if k != key]
+    keys = [key, "method", *others]
+    groups = group_cases(results.with_keys(keys), keys)
+    varying = [i for i in _varying(groups, keys) if i != 0]
+    values = [g[0][0] for g in groups]
+    labels = []
+    for value, _ in groups:
+        label = key_label(key, value[0])
+        if len(set(values)) > 1 and value[0] == min(values):
+            label += " (speed-first)"
+        elif len(set(values)) > 1 and value[0] == max(values):
+            label += " (secrecy-first)"
+        labels.append(", ".join([label, *(key_label(keys[i], value[i]) for i in varying)]))
+    series = _series(results, groups, labels, _sequential(len(groups)))
+    geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
+    fig, main, strip = _with_strip(15, 7.6, len(series))
+    gs = main.add_gridspec(2, 2, width_ratios=[1.05, 1])
+    _view_3d(main.add_subplot(gs[:, 0], projection="3d"), series, geo)
+    _top_view(main.add_subplot(gs[0, 1]), series, geo)
+    _profile_x(main.add_subplot(gs[1, 1]), series, geo)
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+                  _footer_text(results, "o: end point q(n)"))
+    fig.suptitle(r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
+                 "speed-first vs. secrecy-first")
+    return fig
+
+
+# --------------------------------------------------------------------------- fig 4
+
+
+def _method_rank(method: str) -> int:
+    return METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
+
+
+def fig4(results: ResultSet) -> Figure:
+    """Trajectories under disturbance: bcd, offline_mpc (per forecast), online_mpc."""
+    fkey = "disturbance.forecast"
+    others = [k for k in results.swept_keys if k != fkey]
+    keys = ["method", fkey, *others]
+    frame = results.with_keys(keys)
+    if not frame.empty:  # only offline_mpc uses the forecast: the others are one series
+        frame.loc[frame["method"] != "offline_mpc", fkey] = ""
+    groups = sorted(group_cases(frame, keys), key=lambda g: (_method_rank(g[0][0]), g[0][1:]))
+    varying = [i for i in _varying(groups, keys) if i >= 2]
+    labels, colours, styles = [], [], []
+    for value, _ in groups:
+        method, forecast = value[0], value[1]
+        label = method + (f" ({FORECAST_NAMES.get(forecast, forecast)})" if method == "offline_mpc" else "")
+        labels.append(", ".join([label, *(key_label(keys[i], value[i]) for i in varying)]))
+        colours.append(FORECAST_COLOURS.get(forecast, METHOD_COLOURS["offline_mpc"])
+                       if method == "offline_mpc" else METHOD_COLOURS.get(method, "tab:gray"))
+        styles.append(METHOD_STYLES.get(method, ("-", 2.0)))
+    if len(set(map(str, colours))) < len(colours):  # other swept keys: fall back to distinct colours
+        colours = list(matplotlib.colormaps["tab10"].colors[: len(groups)])
+    series = _series(results, groups, labels, colours, styles)
+    for s in series:
+        s.label += f": final {metres(s.final_distances.mean())}"
+    drawn = sorted(series, key=lambda s: -s.lw)  # the widest first, so identical paths stay visible
+    geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
+    fig, main, strip = _with_strip(15, 9.0, len(series))
+    gs = main.add_gridspec(2, 3, height_ratios=[1.1, 1])
+    _top_view(main.add_subplot(gs[0, :]), drawn, geo)
+    _profile_x(main.add_subplot(gs[1, 0]), drawn, geo)
+    _distance_t(main.add_subplot(gs[1, 1]), drawn, geo)
+    _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+                  _footer_text(results, "o: end point q(n)"))
+    sc = geo[5]
+    dist = sc.disturbance.model + (f", std {sc.disturbance.std_m:g} m" if sc.disturbance.std_m else "")
+    if sc.disturbance.model == "wind":
+        dist += ", wind [" + ", ".join(f"{w:g}" for w in sc.disturbance.wind_mps) + "] m/s"
+    fig.suptitle(f"Fig. 4 — Trajectories under disturbance ({dist}): BCD, offline MPC, online MPC")
+    return fig
+
+
+# --------------------------------------------------------------------------- fig 5
+
+
+def fig5(results: ResultSet) -> Figure:
+    """online_mpc under several disturbance levels: top view, altitude, deviation, arrival."""
+    key = "disturbance.std_m"
+    frame = results.drawable
+    if (frame["method"] == "online_mpc").any():
+        frame = frame[frame["method"] == "online_mpc"]
+    others = [k for k in results.swept_keys if k != key]
+    keys = [key, "method", *others]
+    groups = group_cases(results.with_keys(keys, frame), keys)
+    varying = [i for i in _varying(groups, keys) if i != 0]
+    labels = [", ".join([key_label(key, v[0]), *(key_label(keys[i], v[i]) for i in varying)])
+              for v, _ in groups]
+    series = _series(results, groups, labels, _sequential(len(groups)))
+    geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
+    if groups and groups[0][0][0] == 0 and series:
+        reference, ref_label = series[0].stacked[1].mean(axis=0), "the undisturbed path"
+    else:
+        reference, ref_label = np.vstack([geo[2], geo[3]]), "the straight line $q_A q_B$"
+    fig, main, strip = _with_strip(15, 9.0, len(series) + 1)
+    gs = main.add_gridspec(2, 3, height_ratios=[1.1, 1])
+    _top_view(main.add_subplot(gs[0, :]), series, geo)
+    _profile_t(main.add_subplot(gs[1, 0]), series, geo)
+    _deviation_t(main.add_subplot(gs[1, 1]), series, reference, ref_label)
+    _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
+    handles = [s.handle() for s in series]
+    if any(s.several for s in series):
+        handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
+    _legend_strip(strip, handles, _marker_handles(geo[4]), _footer_text(
+        results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"))
+    fig.suptitle(r"Fig. 5 — Online MPC under increasing disturbance $\sigma_d$")
+    return fig
+
+
+# --------------------------------------------------------------------------- figs 6 and 7
+
+
+def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> Figure:
+    """Mean transmit power (and flight power) against ``x_key``; a curve per AN floor × R_max."""
+    an_key, r_key = "limits.an_power_min_w", "limits.r_max_bps_hz"
+    others = [k for k in results.swept_keys if k not in (x_key, an_key, r_key)]
+    keys = [an_key, r_key, "method", *others]
+    frame = results.with_keys([x_key, *keys])
+    flight = results.mean_flight_power()
+    frame["flight_w"] = frame["case_id"].map(flight)
+    groups = group_cases(frame, keys)  # one group per curve; seeds and x inside
+    an_levels = sorted({g[0][0] for g in groups})
+    r_levels = sorted({g[0][1] for g in groups}, reverse=True)
+    an_colours = dict(zip(an_levels, _sequential(len(an_levels), "viridis")))
+    varying = [i for i in _varying(groups, keys) if i >= 2]
+    fig = _new_figure(13, 5.8)
+    ax_tx, ax_fly = fig.subplots(1, 2)
+    handles = []
+    n_seeds = 1
+    xs_all = set()
+    x_values = sorted(set(frame[x_key]))
+    step = min(np.diff(x_values)) if len(x_values) > 1 else 1.0
+    dodge = 0.04 * step if len(groups) > 1 else 0.0  # curves side by side, so error bars stay apart
+    for n_curve, (value, _) in enumerate(groups):
+        an, r_max = value[0], value[1]
+        sel = frame[[tuple(plain(row[k]) for k in keys) == value for _, row in frame.iterrows()]]
+        xs = sorted(set(sel[x_key]))
+        xs_all.update(xs)
+        colour = an_colours[an]
+        ls = R_MAX_STYLES[r_levels.index(r_max) % len(R_MAX_STYLES)]
+        marker = R_MAX_MARKERS[r_levels.index(r_max) % len(R_MAX_MARKERS)]
+        offset = (n_curve - (len(groups) - 1) / 2) * dodge
+        for ax, column in ((ax_tx, "mean_transmit_power_w"), (ax_fly, "flight_w")):
+            stats = []
+            for x in xs:
+                at_x = sel[sel[x_key] == x].drop_duplicates("seed")
+                n_seeds = max(n_seeds, len(at_x))
+                stats.append(band(at_x[column]))
+            mean, lo, hi = (np.array(v) for v in zip(*stats))
+            ax.errorbar(np.asarray(xs, float) + offset, mean, yerr=[mean - lo, hi - mean], ls=ls,
+                        marker=marker, ms=7, color=colour, mec="k", mew=0.5, capsize=4, elinewidth=1.2)
+        label = f"AN floor {format_value(an)} W, " + r"$R_{\max}$" + f" = {format_value(r_max)} bps/Hz"
+        label = ", ".join([label, *(key_label(keys[i], value[i]) for i in varying)])
+        handles.append(Line2D([], [], ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5,
+                              label=label))
+    for ax in (ax_tx, ax_fly):
+        ax.set_xlabel(x_label)
+        ticks = sorted(xs_all)
+        if ticks and all(float(t).is_integer() for t in ticks) and len(ticks) <= 12:
+            ax.set_xticks(ticks)
+    ax_tx.set_ylabel("mean transmit power (beams + AN) [W]")
+    ax_tx.set_title("Transmit power")
+    ax_fly.set_ylabel("mean flight power $P(v)$ [W]")
+    ax_fly.set_title("Flight power")
+    if n_seeds > 1:
+        handles.append(Line2D([], [], ls="", marker="|", ms=12, mew=1.2, color="0.3",
+                              label=f"bars: min–max over {n_seeds} seeds"))
+    ax_tx.legend(handles=handles, loc="best")
+    fig.suptitle(title)
+    _footer(fig, results, "markers: mean over seeds; curves offset slightly in x for legibility")
+    return fig
+
+
+def fig6(results: ResultSet) -> Figure:
+    """Mean transmit power (and flight power) against the prediction horizon N_p."""
+    return _power_figure(results, "mpc.horizon", r"prediction horizon $N_p$ [slots]",
+                         r"Fig. 6 — Mean power against the prediction horizon $N_p$, "
+                         r"per AN floor and $R_{\max}$")
+
+
+def fig7(results: ResultSet) -> Figure:
+    """Mean transmit power (and flight power) against the number of users K."""
+    return _power_figure(results, "users.count", "number of users K",
+                         r"Fig. 7 — Mean power against the number of users K, "
+                         r"per AN floor and $R_{\max}$")
+
+
+# --------------------------------------------------------------------------- dispatch
+
+DRAW: dict[str, Callable[[ResultSet], Figure]] = {
+    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7,
+}
+
+
+def draw(figure: str, results: ResultSet) -> Figure:
+    """The Figure of ``figure`` ("fig2" … "fig7") from its results."""
+    with style():
+        return DRAW[figure](results)
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write a figure (format from the suffix: .png or .pdf) and release it."""
+    path = Path(path)
+    with style():
+        fig.savefig(path, format=path.suffix.lstrip("."))
+    fig.clear()
+    return path
+
+
+__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "save", "style"]
