@@ -20,7 +20,9 @@ SLOTS_COLUMNS = (
     "case_id", "slot", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
     "dx_m", "dy_m", "dz_m", "dist_to_goal_m", "p_fly_w", "p_tx_w", "p_an_w",
     "p_total_w", "secrecy_sum_bps_hz", "feasible", "max_violation",
-    "inner_iterations", "step_wall_s", "solver_s", "w_re", "w_im", "m_re", "m_im",
+    "inner_iterations", "step_wall_s", "solver_s",
+    "status",  # "ok" if every solve of the slot succeeded, else its failures: "P5@2: failed: ..."
+    "w_re", "w_im", "m_re", "m_im",
 )
 USERS_COLUMNS = (
     "case_id", "slot", "user", "rate_bps_hz", "eve_rate_bps_hz",

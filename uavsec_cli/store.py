@@ -77,7 +77,7 @@ _CASES_TYPES = {
 }
 _SLOTS_TYPES = {
     **{name: F64 for name in SLOTS_COLUMNS},
-    "case_id": STR, "slot": I64, "feasible": BOOL, "inner_iterations": I64,
+    "case_id": STR, "slot": I64, "feasible": BOOL, "inner_iterations": I64, "status": STR,
     "w_re": F64_LIST, "w_im": F64_LIST, "m_re": F64_LIST, "m_im": F64_LIST,
 }
 _USERS_TYPES = {**{name: F64 for name in USERS_COLUMNS}, "case_id": STR, "slot": I64, "user": I64}

@@ -27,8 +27,9 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     flown, final_q, log = [], data.start.copy(), ""
     try:
         reuse = case.scenario.solver.reuse
-        if case.method == "online_mpc":
-            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
+        if case.method == "online_mpc":  # slots flown before an exception are kept
+            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse, solver),
+                                     on_slot, flown=flown)
         elif case.method == "offline_mpc":
             forecast = forecast_disturbance(case.scenario.disturbance, data.motion.slot_s, d)
             plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
@@ -40,7 +41,11 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
         else:  # the loader rejects other names
             raise ValueError(f"unknown method {case.method!r}")
     except Exception:  # recorded, so that a sweep never dies on one case
-        log = traceback.format_exc()
+        log = (f"case {case.case_id} failed after {len(flown)} flown slots "
+               f"(method={case.method}, seed={case.seed})\n\n{traceback.format_exc()}")
+        if flown:  # where the flight stopped
+            last = flown[-1]
+            final_q = last.q + last.v * data.motion.slot_s + last.d
     slots, users, iterations = [], [], []
     for i, s in enumerate(flown):
         row, urows = slot_rows(case.case_id, i, s, data)

@@ -39,16 +39,18 @@ def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
-            on_slot: Callable[[int, int], None] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
+            on_slot: Callable[[int, int], None] | None = None,
+            flown: list[FlownSlot] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
     """Algorithm 1: re-plan every slot from the measured position, apply the first slot.
 
     ``disturbance`` (max_slots, 3) is what actually moves the UAV. Returns the
-    flown slots and the final position.
+    flown slots and the final position. Slots are appended to ``flown`` if it
+    is given, so a caller still has the slots flown before an exception.
     """
     q = data.start.copy()
     v_prev = data.v_initial.copy()
     plan: Iterate | None = None
-    flown: list[FlownSlot] = []
+    flown = [] if flown is None else flown
     for i in range(data.max_slots):
         if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:  # eps of Algorithm 1
             break

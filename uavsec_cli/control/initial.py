@@ -33,15 +33,20 @@ def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.
 
     q (H, 3) slot-start positions -> W (H, K, N, N), M (H, N, N).
     """
-    rows = data.user_rows(q)  # (H, K, N)
-    w = np.conj(rows) / np.linalg.norm(rows, axis=-1, keepdims=True)
+    w = _matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
     p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
     w = np.sqrt(p_beam) * w
-    g = data.eve_row(q)  # (H, N)
-    m = np.sqrt(an_power) * np.conj(g) / np.linalg.norm(g, axis=-1, keepdims=True)
+    m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
     W = np.einsum("jka,jkb->jkab", w, np.conj(w))
     M = np.einsum("ja,jb->jab", m, np.conj(m))
     return W, M
+
+
+def _matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:
+    """Unit maximum-ratio directions conj(h)/|h|; the steering direction where the gain underflows to 0."""
+    norm = np.linalg.norm(rows, axis=-1, keepdims=True)
+    fallback = np.conj(steering) / np.sqrt(steering.shape[-1])
+    return np.where(norm > 0.0, np.conj(rows) / np.where(norm > 0.0, norm, 1.0), fallback)
 
 
 def initial_iterate(q0, data: CaseData, slots: int | None = None) -> Iterate:

@@ -12,6 +12,21 @@ from .flight import FlownSlot
 from .objective import rate_violation
 
 FEASIBLE_TOL = 1e-6  # SPEC §6: feasible = (max_violation <= 1e-6)
+SLOT_OK = "ok"  # slots.status when every solve of the slot succeeded
+STATUS_FAILURES_SHOWN = 3  # failures named in slots.status; the case log has them all
+
+
+def slot_status(failures: list[str]) -> str:
+    """``"ok"``, or the slot's failed solves, e.g. ``"P5@2: failed: CLARABEL:SolverError, ..."``.
+
+    A failed solve kept the previous iterate (SPEC §13). At most
+    STATUS_FAILURES_SHOWN are named, then how many there were.
+    """
+    if not failures:
+        return SLOT_OK
+    shown = "; ".join(failures[:STATUS_FAILURES_SHOWN])
+    more = len(failures) - STATUS_FAILURES_SHOWN
+    return shown + (f"; ... ({len(failures)} failed solves)" if more > 0 else "")
 
 
 def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict, list[dict]]:
@@ -37,6 +52,7 @@ def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict,
         secrecy_sum_bps_hz=float(np.sum(Rs)),
         feasible=bool(max_violation <= FEASIBLE_TOL), max_violation=max_violation,
         inner_iterations=s.inner_iterations, step_wall_s=s.step_wall_s, solver_s=s.solver_s,
+        status=slot_status(s.failures),
         w_re=np.real(s.w).ravel().tolist(), w_im=np.imag(s.w).ravel().tolist(),
         m_re=np.real(s.m).tolist(), m_im=np.imag(s.m).tolist(),
     )
@@ -75,4 +91,4 @@ def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict
     return row
 
 
-__all__ = ["slot_rows", "case_row", "rate_violation", "FEASIBLE_TOL"]
+__all__ = ["slot_rows", "slot_status", "case_row", "rate_violation", "FEASIBLE_TOL", "SLOT_OK"]

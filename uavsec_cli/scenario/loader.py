@@ -108,6 +108,10 @@ _BOUNDS: dict[str, tuple[str, float]] = {
     "bcd.slots": (">=", 1),
     "disturbance.std_m": (">=", 0),
 }
+# Decibel keys: the linear value 10^(x/10) must be a finite, nonzero float
+# (it overflows beyond about +3080 dB and vanishes below about -3230 dB).
+DB_LIMIT = 3000.0
+_DB_KEYS = ("channel.g0_db", "channel.noise_dbm", "channel.eve_noise_dbm")
 _CHOICES: dict[str, tuple[str, ...]] = {
     "weights.distance_form": DISTANCE_FORMS,
     "disturbance.model": DISTURBANCE_MODELS,
@@ -311,6 +315,9 @@ def _parse_value(key: str, raw: object, where: str | None = None) -> object:
     value = _coerce(_FIELD_TYPES[key], raw, where)
     if key in _BOUNDS:
         _check_bound(where, value, *_BOUNDS[key])
+    if key in _DB_KEYS and not -DB_LIMIT <= value <= DB_LIMIT:
+        raise _error(where, f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
+                            f"a finite, nonzero number), got {_show(value)}")
     if key in _CHOICES and value not in _CHOICES[key]:
         raise _error(where, f"must be one of {_choices(_CHOICES[key])}, got {_show(value)}")
     if key == "uav.array_axis":
@@ -367,7 +374,7 @@ def _check_bound(where: str, value: float, op: str, bound: float) -> None:
 
 def _unit(where: str, axis: tuple[float, ...]) -> tuple[float, ...]:
     """Normalise a nonzero vector; a (nearly) unit one is kept as it is."""
-    norm = math.sqrt(sum(x * x for x in axis))
+    norm = math.hypot(*axis)  # no overflow for huge components, no underflow for tiny ones
     if norm == 0.0:
         raise _error(where, f"must have nonzero length, got {_show(list(axis))}")
     if abs(norm - 1.0) <= 1e-12:  # keeps normalisation idempotent (round trip)

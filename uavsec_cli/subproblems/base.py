@@ -48,6 +48,15 @@ def _finite(variables) -> bool:
     return all(v.value is not None and np.all(np.isfinite(v.value)) for v in variables)
 
 
+def _is_panic(exc: BaseException) -> bool:
+    """A Rust solver's panic (pyo3's PanicException, e.g. Clarabel's "Eigval error").
+
+    pyo3 derives it from BaseException, so ``except Exception`` misses it and
+    it would end the whole sweep; it is a solver failure like any other.
+    """
+    return type(exc).__name__ == "PanicException"
+
+
 def _usable(problem: cp.Problem, variables, solver: str) -> bool:
     """A finite solution; an inaccurate SCS one must also (nearly) satisfy every constraint.
 
@@ -66,7 +75,9 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
     """Solve, retrying with relaxed Clarabel settings and then SCS (SPEC §13).
 
     Returns (status, summed solver time, ok, solver name). Never raises on a
-    solver failure: the caller keeps its previous iterate and records the status.
+    solver failure (SolverError, a numerical error, a solver panic, a status
+    other than optimal, a solution with NaN or inf in any variable): the caller
+    keeps its previous iterate and records the status.
     The status names every failed attempt before the one accepted, e.g.
     ``"optimal (SCS after CLARABEL:SolverError, CLARABEL:SolverError)"``. An
     attempt that raises reports no solver time; its wall time is counted instead.
@@ -80,6 +91,12 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
                 warnings.simplefilter("ignore", UserWarning)
                 problem.solve(solver=solver, warm_start=warm, **opts)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+            solver_s += time.perf_counter() - t0
+            statuses.append(f"{solver}:{type(exc).__name__}")
+            continue
+        except BaseException as exc:  # noqa: BLE001  (re-raised unless it is a solver panic)
+            if not _is_panic(exc):
+                raise
             solver_s += time.perf_counter() - t0
             statuses.append(f"{solver}:{type(exc).__name__}")
             continue

@@ -27,6 +27,7 @@ from .base import LN2, Subproblem
 KM = 1000.0
 SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
 TINY = 1e-12  # floor on gains inside logarithms: F_X grows with X, so a floor keeps the bound valid
+U_FLOOR = (1.0 / KM) ** 2  # floor on |q^n - p|^2 [km^2]: the model's 1 m distance floor (path_gain)
 
 
 def _f(X, gamma, u, alpha):
@@ -171,7 +172,8 @@ class TrajectoryProblem(Subproblem):
         A = a.sum(axis=2) + b
         B = A - np.einsum("jkk->jk", a)
         gamma_u = data.channel.g0 * KM ** (-data.alpha_user) / data.sigma2
-        u_n = np.sum((xn[:, None, :] - users[None]) ** 2, axis=-1)  # (S, K)
+        # Floored like the model's distance, so an iterate on a ground node keeps finite tangents.
+        u_n = np.maximum(np.sum((xn[:, None, :] - users[None]) ** 2, axis=-1), U_FLOOR)  # (S, K)
         fA, dA = _f(A, gamma_u, u_n, data.alpha_user)
         slope = -dA
         p["slope_u"].value = slope
@@ -188,7 +190,7 @@ class TrajectoryProblem(Subproblem):
         ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
         be = np.maximum(received_power(gb, M), 0.0)
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
-        ue_n = np.sum((xn - eve) ** 2, axis=-1)
+        ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
         fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve)
         slope_e = -dB
         p["slope_e"].value = slope_e
