@@ -3,6 +3,9 @@
 Each variant is run through `uavsec run` (2 workers), then `uavsec plot` draws
 every figure from the stored results. The claims are checked numerically on
 the stored tables, and every PNG must exist and show something.
+
+With ``pytest -m slow`` the same checks also run on the paper's own scenarios
+(scenarios/fig2.toml ... fig7.toml, about 4 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -17,30 +20,39 @@ from typer.testing import CliRunner
 from uavsec_cli.cli import app
 from uavsec_cli.store import read_table
 
-CI = Path(__file__).resolve().parents[1] / "scenarios" / "ci"
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+# (folder of scenario files, prefix of their results folders)
+SETS = {"ci": (SCENARIOS / "ci", "ci-"), "paper": (SCENARIOS, "")}
 
 
-@pytest.fixture(scope="module")
-def results(tmp_path_factory):
-    out = tmp_path_factory.mktemp("results")
+@pytest.fixture(scope="module", params=[
+    "ci", pytest.param("paper", marks=pytest.mark.slow)])
+def results(request, tmp_path_factory):
+    folder, prefix = SETS[request.param]
+    out = tmp_path_factory.mktemp(f"results-{request.param}")
     runner = CliRunner()
     for fig in FIGURES:
-        res = runner.invoke(app, ["run", str(CI / f"{fig}.toml"), "--out", str(out), "--workers", "2"])
+        res = runner.invoke(app, ["run", str(folder / f"{fig}.toml"), "--out", str(out), "--workers", "2"])
         assert res.exit_code == 0, res.output
-    return out
+    return out, prefix
 
 
 @pytest.fixture(scope="module")
 def pngs(results, tmp_path_factory):
     figdir = tmp_path_factory.mktemp("figures")
-    res = CliRunner().invoke(app, ["plot", str(results), "--out", str(figdir)])
+    res = CliRunner().invoke(app, ["plot", str(results[0]), "--out", str(figdir)])
     assert res.exit_code == 0, res.output
     return figdir
 
 
+def table(results, name, kind="cases"):
+    out, prefix = results
+    return read_table(out / f"{prefix}{name}", kind)
+
+
 def cases(results, name):
-    return read_table(results / f"ci-{name}", "cases")
+    return table(results, name)
 
 
 @pytest.mark.parametrize("fig", FIGURES)
@@ -53,7 +65,7 @@ def test_every_figure_is_drawn_and_not_blank(pngs, fig):
 
 
 def test_fig2_phi_falls_over_rounds(results):
-    it = read_table(results / "ci-fig2", "iterations")
+    it = table(results, "fig2", "iterations")
     slot0 = it[it.slot == 0]
     ends = slot0[slot0.stage == "P6"].penalized_objective.to_numpy()
     assert ends[-1] < slot0.penalized_objective.iloc[0]
@@ -62,7 +74,7 @@ def test_fig2_phi_falls_over_rounds(results):
 
 def test_fig3_secrecy_first_has_more_secrecy_and_altitude_range(results):
     c = cases(results, "fig3")
-    s = read_table(results / "ci-fig3", "slots").merge(c[["case_id", "weights.secrecy"]], on="case_id")
+    s = table(results, "fig3", "slots").merge(c[["case_id", "weights.secrecy"]], on="case_id")
     speed, secrecy = sorted(c["weights.secrecy"])
     by = c.set_index("weights.secrecy")
     assert by.loc[secrecy, "mean_secrecy_bps_hz"] > by.loc[speed, "mean_secrecy_bps_hz"]
