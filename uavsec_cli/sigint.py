@@ -29,10 +29,21 @@ def _supported() -> bool:
             and threading.current_thread() is threading.main_thread())
 
 
+def _took_sigint(timeout: float) -> bool:
+    """Wait up to ``timeout`` seconds for a pending SIGINT; True if one was taken.
+
+    The signal number is checked: when the wait is interrupted (the process
+    was stopped, Ctrl-Z, and continued) for longer than its timeout, CPython's
+    ``sigtimedwait`` returns an uninitialised siginfo instead of None.
+    """
+    info = signal.sigtimedwait({signal.SIGINT}, timeout)
+    return info is not None and info.si_signo == signal.SIGINT
+
+
 def _watch(stop: threading.Event) -> None:
     """Turn each pending SIGINT into a KeyboardInterrupt in the main thread."""
     while not stop.is_set():
-        if signal.sigtimedwait({signal.SIGINT}, POLL_S) is not None:
+        if _took_sigint(POLL_S):
             _thread.interrupt_main()
 
 
@@ -58,6 +69,6 @@ def sigint_to_main() -> Iterator[None]:
         try:
             watcher.join()
         finally:
-            while signal.sigtimedwait({signal.SIGINT}, 0) is not None:
+            while _took_sigint(0):
                 pass
             signal.pthread_sigmask(signal.SIG_SETMASK, previous)

@@ -21,7 +21,10 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     """Run one case; a failure mid-flight is recorded (status "failed"), never raised."""
     t0 = time.perf_counter()
     data = case_data(case.scenario)
-    d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, data.max_slots, case.seed)
+    # BCD flies its whole plan, which may be longer than mpc.max_slots; a longer
+    # sequence from the same seed starts with the same values.
+    n_slots = max(data.max_slots, case.scenario.bcd.slots) if case.method == "bcd" else data.max_slots
+    d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, n_slots, case.seed)
     swept = dict(case.swept)
     solver = case.scenario.solver.method  # "sdp" | "vector": the P5/P6 formulation
     flown, final_q, log = [], data.start.copy(), ""

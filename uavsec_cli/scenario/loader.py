@@ -13,6 +13,7 @@ the dotted key and the reason; nothing here prints.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import hashlib
@@ -20,6 +21,7 @@ import itertools
 import json
 import math
 import re
+import sys
 import tomllib
 import typing
 from collections.abc import Iterator, Mapping
@@ -112,6 +114,10 @@ _BOUNDS: dict[str, tuple[str, float]] = {
 # (it overflows beyond about +3080 dB and vanishes below about -3230 dB).
 DB_LIMIT = 3000.0
 _DB_KEYS = ("channel.g0_db", "channel.noise_dbm", "channel.eve_noise_dbm")
+# Positions and what moves them: squared distances must be finite numbers.
+MAGNITUDE_LIMIT = 1e150
+_MAGNITUDE_KEYS = ("uav.start_m", "uav.goal_m", "uav.initial_velocity_mps", "eavesdropper.position_m",
+                   "disturbance.wind_mps", "disturbance.std_m")
 _CHOICES: dict[str, tuple[str, ...]] = {
     "weights.distance_form": DISTANCE_FORMS,
     "disturbance.model": DISTURBANCE_MODELS,
@@ -315,6 +321,8 @@ def _parse_value(key: str, raw: object, where: str | None = None) -> object:
     value = _coerce(_FIELD_TYPES[key], raw, where)
     if key in _BOUNDS:
         _check_bound(where, value, *_BOUNDS[key])
+    if key in _MAGNITUDE_KEYS:
+        _check_magnitude(where, value)
     if key in _DB_KEYS and not -DB_LIMIT <= value <= DB_LIMIT:
         raise _error(where, f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
                             f"a finite, nonzero number), got {_show(value)}")
@@ -364,6 +372,15 @@ def _as_vector(raw: object, length: int, where: str) -> tuple[float, ...]:
     if not isinstance(raw, list) or len(raw) != length:
         raise _error(where, f"must be a list of {length} numbers, got {_show(raw, kind=True)}")
     return tuple(_as_float(x, f"{where}[{i}]") for i, x in enumerate(raw))
+
+
+def _check_magnitude(where: str, value: float | tuple[float, ...]) -> None:
+    """Components beyond MAGNITUDE_LIMIT overflow when squared: no distance could be computed."""
+    for i, x in enumerate(value if isinstance(value, tuple) else (value,)):
+        if abs(x) > MAGNITUDE_LIMIT:
+            at = f"{where}[{i}]" if isinstance(value, tuple) else where
+            raise _error(at, f"must be at most {MAGNITUDE_LIMIT:g} in magnitude (its square must be "
+                             f"a finite number), got {_show(x)}")
 
 
 def _check_bound(where: str, value: float, op: str, bound: float) -> None:
@@ -444,7 +461,9 @@ def _parse_users(raw: object) -> tuple[User, ...]:
         _reject_unknown(table, ("position_m",), prefix)
         if "position_m" not in table:
             raise _error(prefix + "position_m", "missing: every user needs a ground position [x, y]")
-        users.append(User(_as_vector(table["position_m"], 2, prefix + "position_m")))
+        position = _as_vector(table["position_m"], 2, prefix + "position_m")
+        _check_magnitude(prefix + "position_m", position)
+        users.append(User(position))
     return tuple(users)
 
 
@@ -529,6 +548,26 @@ def _check_consistency(s: Scenario) -> None:
                 f"uav.{key}",
                 f"altitude {z!r} must lie in [limits.z_min_m, limits.z_max_m] = [{z_min!r}, {z_max!r}]",
             )
+    _check_propulsion(s.uav)
+
+
+def _check_propulsion(uav: UAV) -> None:
+    """The rotor model's constants must be finite, nonzero numbers (SPEC §3).
+
+    The hover speed V_h = sqrt(W / (2 rho S)) enters as V_h^4 and the
+    induced-power coefficient is W^2 / (sqrt(2) rho S): extreme weights,
+    densities or rotor areas overflow or vanish in double precision.
+    """
+    W, rho, S = uav.weight_n, uav.air_density, uav.rotor_area_m2
+    with contextlib.suppress(OverflowError, ZeroDivisionError):
+        vh4 = (W / (2.0 * rho * S)) ** 2
+        c1 = W * W / (math.sqrt(2.0) * rho * S)
+        hover = W * math.sqrt(W) / math.sqrt(2.0 * rho * S)
+        if all(math.isfinite(x) and x >= sys.float_info.min for x in (vh4, c1, hover)):
+            return
+    raise _error("uav.weight_n", f"with uav.air_density = {rho!r} and uav.rotor_area_m2 = {S!r}, "
+                                 f"{W!r} N gives a hover speed or hover power that is not a finite, "
+                                 "nonzero number")
 
 
 # --------------------------------------------------------------------------

@@ -48,6 +48,12 @@ def _finite(variables) -> bool:
     return all(v.value is not None and np.all(np.isfinite(v.value)) for v in variables)
 
 
+def _clear(variables) -> None:
+    """Forget the variables' values."""
+    for v in variables:
+        v.value = None
+
+
 def _is_panic(exc: BaseException) -> bool:
     """A Rust solver's panic (pyo3's PanicException, e.g. Clarabel's "Eigval error").
 
@@ -67,8 +73,9 @@ def _usable(problem: cp.Problem, variables, solver: str) -> bool:
         return False
     if problem.status == cp.OPTIMAL or solver == "CLARABEL":
         return True
-    worst = max((float(np.max(c.violation(), initial=0.0)) for c in problem.constraints), default=0.0)
-    return worst <= INACCURATE_MAX_VIOLATION
+    with np.errstate(invalid="ignore", divide="ignore"):  # e.g. log of a negative argument: NaN
+        violations = [float(np.max(c.violation(), initial=0.0)) for c in problem.constraints]
+    return all(v <= INACCURATE_MAX_VIOLATION for v in violations)  # a NaN violation is not usable
 
 
 def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
@@ -105,7 +112,10 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
         if _usable(problem, variables, solver):
             status = problem.status if not statuses else f"{problem.status} ({solver} after {', '.join(statuses)})"
             return status, solver_s, True, solver
-        statuses.append(f"{solver}:{problem.status}")
+        finite = problem.status not in ACCEPTED or _finite(variables)
+        if not finite:  # discard it: cvxpy evaluates expressions at the variables' values when
+            _clear(variables)  # it recompiles for another solver, and a NaN there would raise forever
+        statuses.append(f"{solver}:{problem.status}" + ("" if finite else " but NaN/inf"))
     return "failed: " + ", ".join(statuses), solver_s, False, ""
 
 

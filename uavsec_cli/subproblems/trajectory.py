@@ -30,10 +30,20 @@ TINY = 1e-12  # floor on gains inside logarithms: F_X grows with X, so a floor k
 U_FLOOR = (1.0 / KM) ** 2  # floor on |q^n - p|^2 [km^2]: the model's 1 m distance floor (path_gain)
 
 
-def _f(X, gamma, u, alpha):
-    """F_X(u) - log2(sigma^2) = log2(1 + X gamma u^(-alpha/2)), and its derivative in u."""
-    snr = X * gamma * u ** (-alpha / 2.0)
-    return np.log2(1.0 + snr), -(alpha / 2.0) * snr / (u * (1.0 + snr) * LN2)
+def _f(X, gamma, u, alpha, ln_gamma):
+    """F_X(u) - log2(sigma^2) = log2(1 + X gamma u^(-alpha/2)), and its derivative in u.
+
+    ``ln_gamma`` is ln(gamma): with a large path-loss exponent gamma underflows
+    to 0 while u^(-alpha/2) overflows, and the product is then formed in logs.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        snr = X * gamma * u ** (-alpha / 2.0)
+        bad = ~np.isfinite(snr)
+        if np.any(bad):
+            snr = np.where(bad, np.exp(np.log(X) + ln_gamma - (alpha / 2.0) * np.log(u)), snr)
+        slope = -(alpha / 2.0) * snr / (u * (1.0 + snr) * LN2)
+        slope = np.where(np.isinf(snr), -(alpha / 2.0) / (u * LN2), slope)  # snr / (1 + snr) -> 1
+    return np.log2(1.0 + snr), slope
 
 
 class TrajectoryProblem(Subproblem):
@@ -172,9 +182,10 @@ class TrajectoryProblem(Subproblem):
         A = a.sum(axis=2) + b
         B = A - np.einsum("jkk->jk", a)
         gamma_u = data.channel.g0 * KM ** (-data.alpha_user) / data.sigma2
+        ln_gamma_u = np.log(data.channel.g0) - data.alpha_user * np.log(KM) - np.log(data.sigma2)
         # Floored like the model's distance, so an iterate on a ground node keeps finite tangents.
         u_n = np.maximum(np.sum((xn[:, None, :] - users[None]) ** 2, axis=-1), U_FLOOR)  # (S, K)
-        fA, dA = _f(A, gamma_u, u_n, data.alpha_user)
+        fA, dA = _f(A, gamma_u, u_n, data.alpha_user, ln_gamma_u)
         slope = -dA
         p["slope_u"].value = slope
         p["lin_u"].value = (2.0 * slope[..., None] * users[None]).reshape(-1, 3)
@@ -190,8 +201,9 @@ class TrajectoryProblem(Subproblem):
         ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
         be = np.maximum(received_power(gb, M), 0.0)
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
+        ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
         ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
-        fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve)
+        fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve, ln_gamma_e)
         slope_e = -dB
         p["slope_e"].value = slope_e
         p["lin_e"].value = 2.0 * slope_e[:, None] * eve[None]
