@@ -6,27 +6,65 @@ import numpy as np
 
 from ..scenario.schema import Disturbance
 
+CHUNK = 64  # slots drawn at a time: a long max_slots costs nothing until it is flown
 
-def true_disturbance(model: Disturbance, slot_s: float, slots: int, seed: int) -> np.ndarray:
-    """d(0 .. slots-1) [m], shape (slots, 3).
+
+class DisturbanceSequence:
+    """d(0), d(1), ... [m], drawn on demand from one seeded generator.
 
     ``gaussian``: i.i.d. N(0, std_m^2) per axis and slot; ``wind``: a drift
-    wind_mps * t_c plus the same gust; ``none``: zero. The same seed gives the
-    same sequence, whatever process draws it.
+    wind_mps * t_c plus the same gust; ``none``: zero. Rows are drawn in order,
+    a chunk at a time, so d(i) does not depend on how many slots are asked for
+    nor on the process that draws it.
     """
-    rng = np.random.default_rng(seed)
-    gust = rng.normal(0.0, 1.0, size=(slots, 3)) * model.std_m
-    if model.model == "none":
-        return np.zeros((slots, 3))
-    if model.model == "wind":
-        return gust + np.asarray(model.wind_mps, dtype=float) * slot_s
-    return gust
+
+    def __init__(self, model: Disturbance, slot_s: float, slots: int, seed: int):
+        self.length = int(slots)
+        self._rng = np.random.default_rng(seed)
+        self._std = float(model.std_m)
+        self._drift = (np.asarray(model.wind_mps, dtype=float) * slot_s if model.model == "wind"
+                       else np.zeros(3))
+        self._zero = model.model == "none"
+        self._rows = np.zeros((0, 3))
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        if not 0 <= i < self.length:
+            raise IndexError(f"slot {i} outside the {self.length} slots of the disturbance")
+        while self._rows.shape[0] <= i:
+            gust = self._rng.normal(0.0, 1.0, size=(CHUNK, 3)) * self._std
+            rows = np.zeros((CHUNK, 3)) if self._zero else gust + self._drift
+            self._rows = np.vstack([self._rows, rows])
+        return self._rows[i]
 
 
-def forecast_disturbance(model: Disturbance, slot_s: float, truth: np.ndarray) -> np.ndarray:
+class ConstantSequence:
+    """The same d(i) for every slot (a forecast of the mean, or zero)."""
+
+    def __init__(self, value, slots: int):
+        self.length = int(slots)
+        self._value = np.asarray(value, dtype=float)
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        if not 0 <= i < self.length:
+            raise IndexError(f"slot {i} outside the {self.length} slots of the disturbance")
+        return self._value.copy()
+
+
+def true_disturbance(model: Disturbance, slot_s: float, slots: int, seed: int) -> DisturbanceSequence:
+    """What actually moves the UAV in slots 0 .. slots-1."""
+    return DisturbanceSequence(model, slot_s, slots, seed)
+
+
+def forecast_disturbance(model: Disturbance, slot_s: float, truth: DisturbanceSequence):
     """What offline MPC plans against: zero, the model's mean, or the true sequence."""
     if model.forecast == "exact":
-        return truth.copy()
+        return truth
     if model.forecast == "mean" and model.model == "wind":
-        return np.tile(np.asarray(model.wind_mps, dtype=float) * slot_s, (truth.shape[0], 1))
-    return np.zeros_like(truth)
+        return ConstantSequence(np.asarray(model.wind_mps, dtype=float) * slot_s, len(truth))
+    return ConstantSequence(np.zeros(3), len(truth))

@@ -17,7 +17,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, principal
-from .base import (LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+from .base import (elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
                    real_psd_variable, real_rows)
 from .beamforming import _traces, normalised_channels, transmit_budget
 
@@ -50,10 +50,7 @@ class ArtificialNoiseProblem(Subproblem):
             "budget": cp.Parameter(H, nonneg=True),  # cap on Tr M_j
             "an_min": cp.Parameter(nonneg=True),
             "w_tx": cp.Parameter(nonneg=True),
-            "w_sec": cp.Parameter(nonneg=True),
-            "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(),
-            "r_max": cp.Parameter(),
+            **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cost = 0
         # The bounds' right-hand sides and the rank term's linear part, kept for tests.
@@ -74,8 +71,9 @@ class ArtificialNoiseProblem(Subproblem):
                 trM <= p["budget"][j],
             ]
             cost += p["w_tx"] * trM - self.rank_lin[j]
-        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
-        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
+        cons += rate_cons
+        cost += rate_cost
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
@@ -102,10 +100,7 @@ class ArtificialNoiseProblem(Subproblem):
         p["budget"].value = np.maximum(data.an_min_w, transmit_budget(it, data) - tr_W)
         p["an_min"].value = data.an_min_w
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
-        p["w_sec"].value = data.w_secrecy
-        p["slack"].value = data.slack_penalty
-        p["r_min"].value = data.r_min
-        p["r_max"].value = data.r_max
+        set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()

@@ -119,6 +119,30 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
     return "failed: " + ", ".join(statuses), solver_s, False, ""
 
 
+def elastic_rate_parameters() -> dict:
+    """Parameters of the elastic rate terms: varpi_3, the slack price, R_min and R_max (SPEC §6)."""
+    return {"w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
+            "r_min": cp.Parameter(), "r_max": cp.Parameter()}
+
+
+def elastic_rate_terms(Rv, Cv, sr, sc, p: dict):
+    """R_k >= R_min and C_e,k <= R_max with priced nonnegative slacks, and the secrecy cost.
+
+    ``Rv`` and ``Cv`` are the bounds of R_k and C_e,k; returns (constraints, cost)
+    with cost = varpi_3 * sum(C - R) + slack_penalty * sum(slacks).
+    """
+    cons = [Rv + sr >= p["r_min"], Cv - sc <= p["r_max"]]
+    return cons, p["w_sec"] * cp.sum(Cv - Rv) + p["slack"] * cp.sum(sr + sc)
+
+
+def set_elastic_rate_parameters(p: dict, data) -> None:
+    """Values of :func:`elastic_rate_parameters` from the case."""
+    p["w_sec"].value = data.w_secrecy
+    p["slack"].value = data.slack_penalty
+    p["r_min"].value = data.r_min
+    p["r_max"].value = data.r_max
+
+
 class Subproblem:
     """Base class: owns its cvxpy problem; subclasses define _build, _set and _extract."""
 

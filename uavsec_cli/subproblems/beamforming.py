@@ -21,7 +21,7 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
-from .base import (LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+from .base import (elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
                    real_psd_variable, real_rows)
 
 
@@ -76,10 +76,7 @@ class BeamformingProblem(Subproblem):
             "kapE": cp.Parameter((H, K)),
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k Tr W_jk
             "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max + delta
-            "w_sec": cp.Parameter(nonneg=True),  # varpi_3
-            "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(),
-            "r_max": cp.Parameter(),
+            **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cost = 0
         # The bounds' right-hand sides and the rank term's linear part, kept for tests.
@@ -100,8 +97,9 @@ class BeamformingProblem(Subproblem):
             self.eve_ub.append(cp.multiply(p["invE"][j], eve) + p["kapE"][j])
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], cp.sum(tr) <= p["budget"][j]]
             cost += p["w_tx"] * cp.sum(tr) - cp.sum(self.rank_lin[j])
-        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
-        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
+        cons += rate_cons
+        cost += rate_cost
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
@@ -124,10 +122,7 @@ class BeamformingProblem(Subproblem):
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
-        p["w_sec"].value = data.w_secrecy
-        p["slack"].value = data.slack_penalty
-        p["r_min"].value = data.r_min
-        p["r_max"].value = data.r_max
+        set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()

@@ -22,7 +22,7 @@ from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
 from ..model.power import g_tangent_at
 from ..model.rates import received_power
-from .base import LN2, Subproblem
+from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
 
 KM = 1000.0
 SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
@@ -69,8 +69,7 @@ class TrajectoryProblem(Subproblem):
             "c_ind": cp.Parameter(nonneg=True), "c_climb": cp.Parameter(nonneg=True),
             "c_drag": cp.Parameter(nonneg=True), "fly_cap": cp.Parameter(H),
             "w_dist": cp.Parameter(nonneg=True), "w_fly": cp.Parameter(nonneg=True),
-            "w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(), "r_max": cp.Parameter(),
+            **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cons = [
             self.pos[0] == p["q0"] + p["tc"] * self.v[0],
@@ -132,8 +131,9 @@ class TrajectoryProblem(Subproblem):
                     Rv[j, k] <= self.rate_lb[j][k],
                     Cv[j, k] >= self.eve_ub[j][k],
                 ]
-        cons += [Rv + sr >= p["r_min"], Cv - sc <= p["r_max"]]
-        return p["w_sec"] * cp.sum(Cv - Rv) + p["slack"] * cp.sum(sr + sc)
+        rate_cons, rate_cost = elastic_rate_terms(Rv, Cv, sr, sc, p)
+        cons += rate_cons
+        return rate_cost
 
     def _set(self, it: Iterate, data: CaseData) -> None:
         p, H = self.par, self.H
@@ -160,10 +160,7 @@ class TrajectoryProblem(Subproblem):
         D = data.flight_distance / KM
         p["w_dist"].value = data.w_distance / (D**2 if data.distance_form == "squared" else D)
         p["w_fly"].value = data.w_flight
-        p["w_sec"].value = data.w_secrecy
-        p["slack"].value = data.slack_penalty
-        p["r_min"].value = data.r_min
-        p["r_max"].value = data.r_max
+        set_elastic_rate_parameters(p, data)
         if H > 1:
             self._set_rates(it, data)
 

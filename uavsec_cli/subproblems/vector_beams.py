@@ -50,7 +50,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import LN2, Subproblem
+from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
 
 RATE_BOUNDS = ("log_sinr", "qol")
@@ -130,10 +130,7 @@ class VectorBeamformingProblem(Subproblem):
             "kapE": cp.Parameter((H, K)),
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k |w_jk|^2
             "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max
-            "w_sec": cp.Parameter(nonneg=True),  # varpi_3
-            "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(),
-            "r_max": cp.Parameter(),
+            **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cons, cost = [], 0
         # The bounds' right-hand sides, kept for tests; s_hat[j] = Re(l_jk w_jk) (log_sinr),
@@ -161,8 +158,9 @@ class VectorBeamformingProblem(Subproblem):
             power = cp.sum_squares(x)
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], power <= p["budget"][j]]
             cost += p["w_tx"] * power
-        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
-        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
+        cons += rate_cons
+        cost += rate_cost
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
@@ -200,10 +198,7 @@ class VectorBeamformingProblem(Subproblem):
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w
-        p["w_sec"].value = data.w_secrecy
-        p["slack"].value = data.slack_penalty
-        p["r_min"].value = data.r_min
-        p["r_max"].value = data.r_max
+        set_elastic_rate_parameters(p, data)
 
     def beams(self) -> np.ndarray:
         """The solution's beams w (H, K, N)."""

@@ -33,7 +33,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import LN2, Subproblem
+from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
 from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
@@ -84,10 +84,7 @@ class VectorNoiseProblem(Subproblem):
             "budget": cp.Parameter(H, nonneg=True),  # cap on |m_j|^2
             "an_min": cp.Parameter(nonneg=True),
             "w_tx": cp.Parameter(nonneg=True),
-            "w_sec": cp.Parameter(nonneg=True),
-            "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(),
-            "r_max": cp.Parameter(),
+            **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cons, cost = [], 0
         self.rate_lb, self.eve_ub, self.an_lb = [], [], []  # kept for tests
@@ -109,8 +106,9 @@ class VectorNoiseProblem(Subproblem):
                 power <= p["budget"][j],
             ]
             cost += p["w_tx"] * power
-        cons += [self.Rv + self.sr >= p["r_min"], self.Cv - self.sc <= p["r_max"]]
-        cost += p["w_sec"] * cp.sum(self.Cv - self.Rv) + p["slack"] * cp.sum(self.sr + self.sc)
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
+        cons += rate_cons
+        cost += rate_cost
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
@@ -144,10 +142,7 @@ class VectorNoiseProblem(Subproblem):
         p["budget"].value = np.maximum(an_min, transmit_budget(it, data) - tr_W)
         p["an_min"].value = an_min
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w
-        p["w_sec"].value = data.w_secrecy
-        p["slack"].value = data.slack_penalty
-        p["r_min"].value = data.r_min
-        p["r_max"].value = data.r_max
+        set_elastic_rate_parameters(p, data)
 
     def noise(self) -> np.ndarray:
         """The solution's AN vectors m (H, N)."""
