@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import platform
-import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -25,8 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from uavsec_cli.control.case_runner import run_case
-from uavsec_cli.runner import run_sweep
-from uavsec_cli.scenario import expand_cases
+from uavsec_cli.scenario import expand_cases, scenario_to_toml
 from uavsec_cli.scenario.schema import MPC, UAV, Scenario, Solver, User
 
 warnings.simplefilter("ignore")
@@ -99,16 +98,16 @@ def reference(out: list[str]) -> dict:
 def scaling(out: list[str], quick: bool) -> None:
     horizons = (1, 3, 5) if quick else (1, 3, 5, 8, 12)
     users = (1, 2, 4) if quick else (1, 2, 4, 6)
-    antennas = (4, 8)
     rows = []
-    for N in antennas:
-        for K in users:
-            for Np in horizons:
-                r = measure(scenario(horizon=Np, users=K, antennas=N, slots=4))
-                rows.append([Np, K, N, ms(r["wall_med"]), ms(r["wall_p95"]), ms(r["solver_med"]),
-                             f"{r['ratio']:.2f}"])
-                print(f"  N_p={Np} K={K} N={N}: {ms(r['wall_med'])} ms/step", file=sys.stderr)
-    out.append(table("Scaling grid (SDP method, tau = 3, 3 timed steps each)",
+    # The whole grid at N = 4; at N = 8 an SDP step already takes 3-5 s at
+    # K = 4, N_p = 5-8, so N_p = 12 and K = 6 are left out there.
+    grid = [(4, K, Np) for K in users for Np in horizons]
+    grid += [(8, K, Np) for K in users if K <= 4 for Np in horizons if Np <= 8]
+    for N, K, Np in grid:
+        r = measure(scenario(horizon=Np, users=K, antennas=N, slots=3))
+        rows.append([Np, K, N, ms(r["wall_med"]), ms(r["wall_p95"]), ms(r["solver_med"]), f"{r['ratio']:.2f}"])
+        print(f"  N_p={Np} K={K} N={N}: {ms(r['wall_med'])} ms/step", file=sys.stderr)
+    out.append(table("Scaling grid (SDP method, tau = 3, 2 timed steps each; N = 8 without N_p = 12 and K = 6)",
                      ["N_p", "K", "N", "median step wall [ms]", "p95 step wall [ms]",
                       "median solver [ms]", "wall / solver"], rows))
     out.append(growth(rows))
@@ -124,17 +123,21 @@ def growth(rows) -> str:
 
 
 def throughput(out: list[str]) -> None:
-    base = scenario(horizon=3, users=2, rounds=2, slots=6, name="bench-sweep")
-    sc = dataclasses.replace(base, seeds=(0, 1, 2, 3))
-    cases = expand_cases(sc)
+    """A 4-case paper-size sweep through `uavsec run`, each in a fresh process, 1 and 2 workers."""
+    sc = dataclasses.replace(scenario(slots=10, name="bench-sweep"), seeds=(0, 1, 2, 3))
     rows, times = [], {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "sweep.toml"
+        path.write_text(scenario_to_toml(sc))
+        for workers in (1, 2):
             t0 = time.perf_counter()
-            run_sweep(sc, cases, tmp, run_case, workers=workers, progress=False)
+            subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out",
+                            str(Path(tmp) / f"w{workers}"), "--workers", str(workers)],
+                           check=True, capture_output=True)
             times[workers] = time.perf_counter() - t0
-        rows.append([workers, len(cases), f"{times[workers]:.1f}", f"{60 * len(cases) / times[workers]:.1f}"])
-    out.append(table("Sweep throughput (4 cases: K = 2, N_p = 3, tau = 2, 6 slots; fresh processes)",
+            rows.append([workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"])
+    out.append(table("Sweep throughput: `uavsec run`, 4 cases (K = 4, N = 4, N_p = 5, tau = 3, "
+                     "up to 10 slots, seeds 0-3), process start and compilation included",
                      ["workers", "cases", "wall [s]", "cases / min"], rows))
     out.append(f"Speed-up with 2 workers: **{times[1] / times[2]:.2f}x**.\n")
 
@@ -143,14 +146,19 @@ def methods(out: list[str], quick: bool) -> None:
     """SDP (the paper) against the vector SCA, on the reference case and for N = 4, 8, 16."""
     rows = []
     for N in ((4, 8) if quick else (4, 8, 16)):
-        res = {m: measure(scenario(antennas=N, method=m)) for m in ("sdp", "vector")}
-        s, v = res["sdp"], res["vector"]
+        v = measure(scenario(antennas=N, method="vector"))
+        if N == 16:  # an SDP flight at N = 16 did not finish 3 slots in 8 minutes here
+            rows.append([N, "—", f"{v['secrecy']:.3f}", "—", "—", f"{v['feasible']:.2f}", "—",
+                         ms(v["solver_med"]), "—", "—", ms(v["wall_med"]), ms(v["wall_p95"])])
+            continue
+        s = measure(scenario(antennas=N, method="sdp"))
         rows.append([N, f"{s['secrecy']:.3f}", f"{v['secrecy']:.3f}", f"{v['secrecy'] / s['secrecy']:.3f}",
                      f"{s['feasible']:.2f}", f"{v['feasible']:.2f}",
                      ms(s["solver_med"]), ms(v["solver_med"]), f"{s['solver_med'] / v['solver_med']:.1f}",
                      ms(s["wall_med"]), ms(v["wall_med"]), ms(v["wall_p95"])])
         print(f"  N={N}: sdp {ms(s['solver_med'])} ms, vector {ms(v['solver_med'])} ms solver/step", file=sys.stderr)
-    out.append(table("SDP against vector SCA (K = 4, N_p = 5, tau = 3)",
+    out.append(table("SDP against vector SCA (K = 4, N_p = 5, tau = 3; N = 16: vector only, "
+                     "an SDP flight did not finish 3 slots in 8 minutes)",
                      ["N", "secrecy sdp", "secrecy vector", "vector / sdp", "feasible sdp",
                       "feasible vector", "solver sdp [ms]", "solver vector [ms]", "solver ratio",
                       "wall sdp [ms]", "wall vector [ms]", "p95 wall vector [ms]"], rows))

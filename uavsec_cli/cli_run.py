@@ -240,6 +240,10 @@ def run(
     from uavsec_cli.sigint import sigint_to_main
 
     with sigint_to_main():  # first, so that every thread started later blocks SIGINT
+        if executor == "local" and workers > 1:
+            from uavsec_cli import pool
+
+            pool.prestart()  # workers' imports overlap with this process's own
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
         _run(scenario, out, workers, force, executor, scheduler, rebuild, method)
 

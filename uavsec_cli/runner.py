@@ -28,6 +28,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from uavsec_cli import pool as worker_pool
 from uavsec_cli import store
 from uavsec_cli.records import CaseResult
 from uavsec_cli.errors import UsageError
@@ -150,7 +151,7 @@ def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter) -> Iterator[C
 
 def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int) -> Iterator[CaseOutcome]:
     """Run cases in a process pool; yield outcomes as they complete."""
-    context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+    context = worker_pool.context()  # a fork server with the controller imported (uavsec_cli.pool)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
     futures: list[Future] = []
     try:
