@@ -48,7 +48,7 @@ inner_iterations = {rounds}
 max_slots = {max_slots}
 {mpc}
 """
-FAILED_ALL = "failed: CLARABEL:SolverError, CLARABEL:SolverError, SCS:SolverError"
+FAILED_ALL = "failed: CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError, SCS:SolverError"
 
 
 def scenario_text(name="tiny", seeds="[0]", goal_x=900.0, user=(300.0, 100.0), eve=(600.0, -100.0),
@@ -205,12 +205,13 @@ def test_first_clarabel_failure_falls_back_to_relaxed_clarabel(tmp_path, monkeyp
     assert_exact_recompute(t, scenario)
 
 
-def test_both_clarabel_attempts_failing_falls_back_to_scs(tmp_path, monkeypatch):
-    Faults(monkeypatch, lambda stage, step, attempt: "raise" if stage == "P6" and attempt <= 2 else None)
+def test_every_clarabel_attempt_failing_falls_back_to_scs(tmp_path, monkeypatch):
+    Faults(monkeypatch, lambda stage, step, attempt: "raise" if stage == "P6" and attempt <= 3 else None)
     result, _, t, scenario = run(tmp_path, scenario_text(max_slots=2))
     assert result.exit_code == 0, result.output
     p6 = iterations_of(t, "P6")
-    assert all(s.endswith("(SCS after CLARABEL:SolverError, CLARABEL:SolverError)") for s in p6.status)
+    assert all(s.endswith("(SCS after CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError)")
+               for s in p6.status)
     assert (t["slots"].status == "ok").all()
     assert_exact_recompute(t, scenario)
 
@@ -246,7 +247,7 @@ def test_a_nan_solution_is_a_failure_and_keeps_the_previous_iterate(tmp_path, mo
     assert result.exit_code == 0, result.output
     it = t["iterations"]
     first = it[(it.slot == 0) & (it.stage == "P6")].iloc[0]
-    assert first.status.startswith("failed: CLARABEL:") and first.status.count("but NaN/inf") == 3
+    assert first.status.startswith("failed: CLARABEL:") and first.status.count("but NaN/inf") == 4
     before = it[(it.slot == 0) & (it.stage == "P5")].iloc[0]
     assert first.penalized_objective == before.penalized_objective
     assert t["slots"].status.iloc[0] == f"P6@1: {first.status}"
@@ -358,7 +359,7 @@ def test_a_non_finite_value_in_any_variable_fails_every_attempt(monkeypatch, bad
     status, _, ok, solver = solve_with_fallback(problem, variables)
     assert not ok and solver == ""
     assert status == ("failed: CLARABEL:optimal but NaN/inf, CLARABEL:optimal but NaN/inf, "
-                      "SCS:optimal but NaN/inf")
+                      "CLARABEL:optimal but NaN/inf, SCS:optimal but NaN/inf")
 
 
 def test_an_inaccurate_scs_point_outside_a_constraints_domain_is_not_used(monkeypatch):

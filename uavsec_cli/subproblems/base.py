@@ -15,7 +15,8 @@ import cvxpy as cp
 import numpy as np
 
 LN2 = float(np.log(2.0))
-# Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, then SCS.
+# Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, Clarabel
+# unequilibrated, then SCS.
 # cvxpy keeps one Clarabel solver per problem and carries its settings over
 # from solve to solve, so every attempt sets every key it changes: a relaxed
 # retry must not leak into the next case's solves (results must not depend on
@@ -25,6 +26,11 @@ ATTEMPTS = (
                   "max_iter": 200, "static_regularization_constant": 1e-8}, False),
     ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
                   "max_iter": 400, "static_regularization_constant": 1e-7}, False),
+    # Without equilibration and with shorter steps Clarabel solved P4 instances
+    # on which both attempts above stalled (measured on saved failures).
+    ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "max_iter": 400,
+                  "static_regularization_constant": 1e-7, "equilibrate_enable": False,
+                  "max_step_fraction": 0.9}, False),
     ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}, False),
 )
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
