@@ -9,12 +9,11 @@ values and compared with the exact model of ``uavsec_cli.model``.
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import cvxpy as cp
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from uavsec_cli.control.case_data import case_data, principal
@@ -30,10 +29,7 @@ from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
 KM = 1000.0
-EXAMPLES = int(os.environ.get("UAVSEC_BOUND_EXAMPLES", "40"))  # raise to hunt harder
-FAST = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-STEPS = settings(max_examples=int(os.environ.get("UAVSEC_STEP_EXAMPLES", "4")), deadline=None,
-                 suppress_health_check=[HealthCheck.too_slow])
+from bound_settings import FAST, STEPS
 
 BASE = Scenario(
     name="bounds",

@@ -11,11 +11,10 @@ method keeps; Phi's rank term is then 0.
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from uavsec_cli.control.alternating import subproblems_for
@@ -31,10 +30,7 @@ from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem, normalised_rows
 from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem, floor_expansion_point
 
-EXAMPLES = int(os.environ.get("UAVSEC_BOUND_EXAMPLES", "40"))
-FAST = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-STEPS = settings(max_examples=int(os.environ.get("UAVSEC_STEP_EXAMPLES", "4")), deadline=None,
-                 suppress_health_check=[HealthCheck.too_slow])
+from bound_settings import FAST, STEPS
 
 BASE = Scenario(
     name="vector-bounds",

@@ -183,15 +183,6 @@ class Subproblem:
         return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
 
 
-def hermitian_rows(X: np.ndarray) -> np.ndarray:
-    """Rows r with Tr(X Y) = Re(r @ vec_F(Y)) for Hermitian X, Y (..., N, N) -> (..., N*N).
-
-    r = conj(X) flattened in column-major order, matching ``cp.vec(Y, order="F")``.
-    """
-    X = np.asarray(X)
-    return np.conj(np.swapaxes(X, -1, -2)).reshape(X.shape[:-2] + (-1,))
-
-
 # Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N
 # PSD variables [[A, -B], [B, A]] (the same cone cvxpy would build from a complex
 # variable, without its costly complex-to-real unpacking on every solve).
