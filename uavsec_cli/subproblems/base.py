@@ -33,6 +33,12 @@ ATTEMPTS = (
                   "max_step_fraction": 0.9}, False),
     ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}, False),
 )
+# P4's exponential cones: at 1e-7 Clarabel stalls near 1e-6 and ends "almost solved"
+# after ~90 iterations, where 1e-6 is reached in ~30 (3x less solver time, the
+# same objective to 2e-6 relative; measured on the reference case). The SDPs
+# keep 1e-7: their step must not raise Phi (SPEC §7).
+ATTEMPTS_1E6 = (("CLARABEL", {**ATTEMPTS[0][1], "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6,
+                              "tol_feas": 1e-6}, False),) + ATTEMPTS[1:]
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
 
 
@@ -153,6 +159,7 @@ class Subproblem:
     """Base class: owns its cvxpy problem; subclasses define _build, _set and _extract."""
 
     stage = ""
+    attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
 
     def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse
@@ -178,7 +185,8 @@ class Subproblem:
         if not self.reuse:
             self._build()
         self._set(it, data)
-        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables())
+        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
+                                                         self.attempts)
         new = self._extract(it, data) if ok else it
         return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
 

@@ -22,7 +22,8 @@ from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
 from ..model.power import g_tangent_at
 from ..model.rates import received_power
-from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
+from .base import (ATTEMPTS_1E6, LN2, Subproblem, elastic_rate_parameters, elastic_rate_terms,
+                   set_elastic_rate_parameters)
 
 KM = 1000.0
 SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
@@ -50,6 +51,7 @@ class TrajectoryProblem(Subproblem):
     """P4 over the horizon; shape key adds the distance form ("linear" | "squared")."""
 
     stage = "P4"
+    attempts = ATTEMPTS_1E6
 
     def _build(self) -> None:
         K, H = self.K, self.H
