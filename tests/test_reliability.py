@@ -149,7 +149,7 @@ class Faults:
     """Injected solver faults, keyed on the stage (P4/P5/P6), the step and the attempt.
 
     ``Subproblem.step`` is wrapped to know which stage is solving and how many
-    steps of that stage ran; ``cp.Problem.solve`` consults ``decide(stage,
+    steps of that stage ran; ``base.solve_attempt`` consults ``decide(stage,
     step, attempt)``, which returns None (solve normally), "raise" (SolverError),
     "nan" (solve, then put NaN in one variable) or an exception to raise.
     """
@@ -159,7 +159,7 @@ class Faults:
         self.steps = {"P4": 0, "P5": 0, "P6": 0}
         self.stage, self.attempt = None, 0
         self.injected = 0
-        real_step, real_solve = base.Subproblem.step, cp.Problem.solve
+        real_step, real_solve = base.Subproblem.step, base.solve_attempt
         faults = self
 
         def step(sub, it, data):
@@ -184,7 +184,7 @@ class Faults:
             raise action
 
         monkeypatch.setattr(base.Subproblem, "step", step)
-        monkeypatch.setattr(cp.Problem, "solve", solve)
+        monkeypatch.setattr(base, "solve_attempt", solve)
 
 
 def iterations_of(t, stage):
@@ -321,16 +321,16 @@ def test_fallback_is_used_after_a_solver_panic(monkeypatch):
     """A Rust panic (pyo3's PanicException derives from BaseException) is a solver failure."""
     PanicException = type("PanicException", (BaseException,), {})
     problem, variables = tiny_problem()
-    real = cp.Problem.solve
+    real = base.solve_attempt
     calls = []
 
-    def solve(self, *args, **kwargs):
-        calls.append(kwargs.get("solver"))
+    def solve(problem, solver, opts, warm):
+        calls.append(solver)
         if len(calls) == 1:
             raise PanicException("Eigval error: Eigen(1)")
-        return real(self, *args, **kwargs)
+        return real(problem, solver, opts, warm)
 
-    monkeypatch.setattr(cp.Problem, "solve", solve)
+    monkeypatch.setattr(base, "solve_attempt", solve)
     status, _, ok, solver = solve_with_fallback(problem, variables)
     assert ok and solver == "CLARABEL" and status == "optimal (CLARABEL after CLARABEL:PanicException)"
 
@@ -338,24 +338,48 @@ def test_fallback_is_used_after_a_solver_panic(monkeypatch):
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, SystemExit])
 def test_ctrl_c_inside_a_solve_is_not_a_solver_failure(monkeypatch, exc):
     problem, variables = tiny_problem()
-    monkeypatch.setattr(cp.Problem, "solve", lambda self, *a, **k: (_ for _ in ()).throw(exc()))
+    monkeypatch.setattr(base, "solve_attempt", lambda *a, **k: (_ for _ in ()).throw(exc()))
     with pytest.raises(exc):
         solve_with_fallback(problem, variables)
+
+
+def test_the_clarabel_attempt_matches_cvxpys_own_solve():
+    """solve_attempt skips dual recovery only: status, primal values and solver time as problem.solve."""
+    from uavsec_cli.control.alternating import subproblems_for
+    from uavsec_cli.control.case_data import case_data
+    from uavsec_cli.control.initial import initial_iterate
+
+    data = case_data(load_scenario_text(scenario_text()))
+    opts = base.ATTEMPTS[0][1]
+    for method in ("sdp", "vector"):
+        probs = subproblems_for(data, data.horizon_slots, True, method)
+        for sub in (probs.trajectory, probs.beamforming, probs.noise):
+            sub.v_prev = data.v_initial
+            sub._set(initial_iterate(data.start, data), data)
+            base.solve_attempt(sub.problem, "CLARABEL", opts, False)
+            ours = {v.id: v.value for v in sub.problem.variables()}
+            status, stats = sub.problem.status, sub.problem.solver_stats
+            sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
+            assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
+            assert stats.solve_time > 0 and stats.num_iters == sub.problem.solver_stats.num_iters
+            for v in sub.problem.variables():
+                np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12,
+                                           err_msg=f"{method} {sub.stage} {v.name()}")
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 @pytest.mark.parametrize("which", [0, 1])
 def test_a_non_finite_value_in_any_variable_fails_every_attempt(monkeypatch, bad, which):
     problem, variables = tiny_problem()
-    real = cp.Problem.solve
+    real = base.solve_attempt
 
-    def solve(self, *args, **kwargs):
-        out = real(self, *args, **kwargs)
+    def solve(*args):
+        out = real(*args)
         var = variables[which]
         var.save_value(np.full(var.shape, bad))
         return out
 
-    monkeypatch.setattr(cp.Problem, "solve", solve)
+    monkeypatch.setattr(base, "solve_attempt", solve)
     status, _, ok, solver = solve_with_fallback(problem, variables)
     assert not ok and solver == ""
     assert status == ("failed: CLARABEL:optimal but NaN/inf, CLARABEL:optimal but NaN/inf, "
@@ -367,11 +391,11 @@ def test_an_inaccurate_scs_point_outside_a_constraints_domain_is_not_used(monkey
     x = cp.Variable(name="x")
     problem = cp.Problem(cp.Minimize(x), [x <= 3, cp.log(x) >= -1])
 
-    def solve(self, *args, **kwargs):
-        self._status = cp.OPTIMAL_INACCURATE
+    def solve(problem, *args):
+        problem._status = cp.OPTIMAL_INACCURATE
         x.save_value(np.array(-1.0))
 
-    monkeypatch.setattr(cp.Problem, "solve", solve)
+    monkeypatch.setattr(base, "solve_attempt", solve)
     status, _, ok, _ = solve_with_fallback(problem, [x], attempts=(("SCS", {}, False),))
     assert not ok and status == "failed: SCS:optimal_inaccurate"
 
@@ -384,23 +408,23 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
 
     scenario = load_scenario_text(scenario_text())
     data = case_data(scenario)
-    real = cp.Problem.solve
+    real = base.solve_attempt
     for method in ("sdp", "vector"):
         probs = subproblems_for(data, data.horizon_slots, True, method)
         for sub in (probs.trajectory, probs.beamforming, probs.noise):
             for var in sub.problem.variables():
-                def solve(self, *args, _var=var, **kwargs):
-                    out = real(self, *args, **kwargs)
+                def solve(*args, _var=var):
+                    out = real(*args)
                     if _var.value is not None:
                         _var.save_value(np.full(_var.shape, np.nan))
                     return out
 
-                monkeypatch.setattr(cp.Problem, "solve", solve)
+                monkeypatch.setattr(base, "solve_attempt", solve)
                 it = initial_iterate(data.start, data)
                 kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
                 new, stats = sub.step(it, data, **kwargs)
                 assert not stats.ok and new is it, (method, sub.stage, var.name())
-            monkeypatch.setattr(cp.Problem, "solve", real)
+            monkeypatch.setattr(base, "solve_attempt", real)
             _, stats = sub.step(initial_iterate(data.start, data), data, **kwargs)
             assert stats.ok, (method, sub.stage, stats.status)  # the NaN left nothing behind
 

@@ -90,6 +90,40 @@ def _usable(problem: cp.Problem, variables, solver: str) -> bool:
     return all(v <= INACCURATE_MAX_VIOLATION for v in violations)  # a NaN violation is not usable
 
 
+class _PrimalOnly:
+    """A Clarabel result with its dual vector hidden, so cvxpy unpacks only the primal.
+
+    Nothing here reads dual values, and recovering them for every constraint
+    was a third of the time cvxpy spent around each Clarabel solve (profiled
+    on the reference case; README, "Speed").
+    """
+
+    z = None
+
+    def __init__(self, result):
+        self._result = result
+
+    def __getattr__(self, name):
+        return getattr(self._result, name)
+
+
+def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> None:
+    """One solve of a compiled problem; sets problem.status, solver_stats and the variables.
+
+    Clarabel runs through cvxpy's own steps (``get_problem_data``, which
+    applies the parameters to the compiled data, ``solve_via_data``, then
+    ``unpack_results``) without dual recovery; other solvers through
+    ``problem.solve``. Raises cvxpy's SolverError where ``problem.solve``
+    would.
+    """
+    if solver != cp.CLARABEL:
+        problem.solve(solver=solver, warm_start=warm, **opts)
+        return
+    data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
+    result = chain.solve_via_data(problem, data, warm_start=warm, verbose=False, solver_opts=opts)
+    problem.unpack_results(_PrimalOnly(result), chain, inverse)
+
+
 def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
     """Solve, retrying with relaxed Clarabel settings and then SCS (SPEC §13).
 
@@ -108,7 +142,7 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
         try:
             with warnings.catch_warnings():  # the status is recorded; the warning adds nothing
                 warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=solver, warm_start=warm, **opts)
+                solve_attempt(problem, solver, opts, warm)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
             solver_s += time.perf_counter() - t0
             statuses.append(f"{solver}:{type(exc).__name__}")
