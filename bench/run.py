@@ -123,23 +123,32 @@ def growth(rows) -> str:
 
 
 def throughput(out: list[str]) -> None:
-    """A 4-case paper-size sweep through `uavsec run`, each in a fresh process, 1 and 2 workers."""
-    sc = dataclasses.replace(scenario(slots=10, name="bench-sweep"), seeds=(0, 1, 2, 3))
-    rows, times = [], {}
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "sweep.toml"
-        path.write_text(scenario_to_toml(sc))
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out",
-                            str(Path(tmp) / f"w{workers}"), "--workers", str(workers)],
-                           check=True, capture_output=True)
-            times[workers] = time.perf_counter() - t0
-            rows.append([workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"])
+    """4-case paper-size sweeps through `uavsec run`, each in a fresh process, 1 and 2 workers.
+
+    Flights of 30 slots (the reference flight takes longer to arrive) and of
+    10 slots, where the fixed cost of a run (start-up, imports, compilation:
+    about 2 s) weighs most.
+    """
+    rows, speedups = [], []
+    for slots in (30, 10):
+        sc = dataclasses.replace(scenario(slots=slots, name="bench-sweep"), seeds=(0, 1, 2, 3))
+        times = {}
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "sweep.toml"
+            path.write_text(scenario_to_toml(sc))
+            for workers in (1, 2):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out",
+                                str(Path(tmp) / f"w{workers}"), "--workers", str(workers)],
+                               check=True, capture_output=True)
+                times[workers] = time.perf_counter() - t0
+                rows.append([slots, workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"])
+        speedups.append(f"{times[1] / times[2]:.2f}x with {slots}-slot flights")
     out.append(table("Sweep throughput: `uavsec run`, 4 cases (K = 4, N = 4, N_p = 5, tau = 3, "
-                     "up to 10 slots, seeds 0-3), process start and compilation included",
-                     ["workers", "cases", "wall [s]", "cases / min"], rows))
-    out.append(f"Speed-up with 2 workers: **{times[1] / times[2]:.2f}x**.\n")
+                     "seeds 0-3, no disturbance), process start and compilation included",
+                     ["slots per flight", "workers", "cases", "wall [s]", "cases / min"], rows))
+    out.append(f"Speed-up with 2 workers: **{speedups[0]}**, {speedups[1]} (a run's fixed "
+               "cost, about 2 s of start-up, imports and compilation, weighs more on short flights).\n")
 
 
 def methods(out: list[str], quick: bool) -> None:

@@ -344,7 +344,7 @@ def test_ctrl_c_inside_a_solve_is_not_a_solver_failure(monkeypatch, exc):
 
 
 def test_the_clarabel_attempt_matches_cvxpys_own_solve():
-    """solve_attempt skips dual recovery only: status, primal values and solver time as problem.solve."""
+    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve."""
     from uavsec_cli.control.alternating import subproblems_for
     from uavsec_cli.control.case_data import case_data
     from uavsec_cli.control.initial import initial_iterate
@@ -356,12 +356,12 @@ def test_the_clarabel_attempt_matches_cvxpys_own_solve():
         for sub in (probs.trajectory, probs.beamforming, probs.noise):
             sub.v_prev = data.v_initial
             sub._set(initial_iterate(data.start, data), data)
-            base.solve_attempt(sub.problem, "CLARABEL", opts, False)
+            solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
             ours = {v.id: v.value for v in sub.problem.variables()}
-            status, stats = sub.problem.status, sub.problem.solver_stats
+            status, value = sub.problem.status, sub.problem.value
             sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
             assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
-            assert stats.solve_time > 0 and stats.num_iters == sub.problem.solver_stats.num_iters
+            assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
             for v in sub.problem.variables():
                 np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12,
                                            err_msg=f"{method} {sub.stage} {v.name()}")

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+from cvxpy.reductions.cvx_attr2constr import CvxAttr2Constr, recover_value_for_leaf
+from cvxpy.reductions.dcp2cone.cone_matrix_stuffing import ConeMatrixStuffing
+from cvxpy.reductions.solution import Solution
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 
 LN2 = float(np.log(2.0))
 # Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, Clarabel
@@ -90,38 +94,53 @@ def _usable(problem: cp.Problem, variables, solver: str) -> bool:
     return all(v <= INACCURATE_MAX_VIOLATION for v in violations)  # a NaN violation is not usable
 
 
-class _PrimalOnly:
-    """A Clarabel result with its dual vector hidden, so cvxpy unpacks only the primal.
+def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict:
+    """{variable id: value} of the problem's own variables from the solver's x.
 
-    Nothing here reads dual values, and recovering them for every constraint
-    was a third of the time cvxpy spent around each Clarabel solve (profiled
-    on the reference case; README, "Speed").
+    What cvxpy's chain.invert does for the primal (ConeMatrixStuffing splits
+    x by offset, CvxAttr2Constr restores attribute-lowered variables such as
+    nonneg or PSD ones), for the few variables of the problem only: no duals,
+    and none of the many auxiliaries the cone reduction introduced.
     """
+    stuffing = lowered = None
+    for reduction, inv in zip(chain.reductions, inverse):
+        if isinstance(reduction, ConeMatrixStuffing):
+            stuffing = inv
+        elif isinstance(reduction, CvxAttr2Constr) and inv:
+            lowered = inv[0]  # id2new_var
+    values = {}
+    for var in problem.variables():
+        new = lowered.get(var.id, var) if lowered else var
+        offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
+        value = np.reshape(x[offset:offset + int(np.prod(shape, dtype=int))], shape, order="F")
+        values[var.id] = value if new is var else recover_value_for_leaf(var, value)
+    return values
 
-    z = None
 
-    def __init__(self, result):
-        self._result = result
+def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> float:
+    """One solve of a compiled problem; sets problem.status and the variables' values.
 
-    def __getattr__(self, name):
-        return getattr(self._result, name)
-
-
-def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> None:
-    """One solve of a compiled problem; sets problem.status, solver_stats and the variables.
-
-    Clarabel runs through cvxpy's own steps (``get_problem_data``, which
-    applies the parameters to the compiled data, ``solve_via_data``, then
-    ``unpack_results``) without dual recovery; other solvers through
-    ``problem.solve``. Raises cvxpy's SolverError where ``problem.solve``
-    would.
+    Returns the solver's own time [s]. Clarabel runs on cvxpy's compiled data
+    (``get_problem_data`` applies the parameters, ``solve_via_data`` solves)
+    and only the primal values of the problem's variables are unpacked:
+    cvxpy's ``unpack_results`` also recovers every dual and every auxiliary
+    variable, which took a sixth of each MPC step of the vector method
+    (README, "Speed"). Other solvers run through ``problem.solve``. Raises
+    cvxpy's SolverError where ``problem.solve`` would.
     """
     if solver != cp.CLARABEL:
         problem.solve(solver=solver, warm_start=warm, **opts)
-        return
+        stats = problem.solver_stats
+        return float(stats.solve_time or 0.0) if stats is not None else 0.0
     data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
     result = chain.solve_via_data(problem, data, warm_start=warm, verbose=False, solver_opts=opts)
-    problem.unpack_results(_PrimalOnly(result), chain, inverse)
+    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.SOLVER_ERROR)
+    if status in cp.settings.ERROR:
+        raise cp.error.SolverError(f"Solver 'CLARABEL' failed: {result.status}")
+    primal = _primal_values(problem, chain, inverse, np.asarray(result.x)) \
+        if status in cp.settings.SOLUTION_PRESENT else {}
+    problem.unpack(Solution(status, float(result.obj_val), primal, {}, {}))
+    return float(result.solve_time)
 
 
 def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
@@ -142,7 +161,7 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
         try:
             with warnings.catch_warnings():  # the status is recorded; the warning adds nothing
                 warnings.simplefilter("ignore", UserWarning)
-                solve_attempt(problem, solver, opts, warm)
+                solve_time = solve_attempt(problem, solver, opts, warm)
         except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
             solver_s += time.perf_counter() - t0
             statuses.append(f"{solver}:{type(exc).__name__}")
@@ -153,8 +172,7 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
             solver_s += time.perf_counter() - t0
             statuses.append(f"{solver}:{type(exc).__name__}")
             continue
-        stats = problem.solver_stats
-        solver_s += float(stats.solve_time or 0.0) if stats is not None else 0.0
+        solver_s += float(solve_time or 0.0)
         if _usable(problem, variables, solver):
             status = problem.status if not statuses else f"{problem.status} ({solver} after {', '.join(statuses)})"
             return status, solver_s, True, solver
@@ -194,6 +212,7 @@ class Subproblem:
 
     stage = ""
     attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
+    sca_steps = 1  # convex solves per step, each re-expanding the bounds at the last result
 
     def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse
@@ -213,16 +232,26 @@ class Subproblem:
     def step(self, it, data):
         """Update the parameters from the iterate, solve, return (new iterate, SolveStats).
 
-        On failure the previous iterate is returned unchanged, with the status.
+        ``sca_steps`` solves run in turn, each from the previous one's result.
+        On a failure the iterate reached so far is returned, with the status.
+        The status is the first that is not plain "optimal" (else "optimal");
+        the solver time is summed over the solves.
         """
         t0 = time.perf_counter()
-        if not self.reuse:
-            self._build()
-        self._set(it, data)
-        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
-                                                         self.attempts)
-        new = self._extract(it, data) if ok else it
-        return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
+        total_s, statuses, solver = 0.0, [], ""
+        for _ in range(self.sca_steps):
+            if not self.reuse:
+                self._build()
+            self._set(it, data)
+            status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
+                                                             self.attempts)
+            total_s += solver_s
+            statuses.append(status)
+            if not ok:
+                return it, SolveStats(status, total_s, time.perf_counter() - t0, False, solver)
+            it = self._extract(it, data)
+        status = next((s for s in statuses if s != cp.OPTIMAL), cp.OPTIMAL)
+        return it, SolveStats(status, total_s, time.perf_counter() - t0, True, solver)
 
 
 # Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N

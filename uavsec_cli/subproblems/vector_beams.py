@@ -104,6 +104,11 @@ class VectorBeamformingProblem(Subproblem):
     """
 
     stage = "P5"
+    # One SDP solve of P5.2 reaches the optimum of its relaxation; one SCA solve
+    # only that of a local bound, which undervalues more beam power at moderate
+    # SINR. Two solves per P5 step closed most of the secrecy gap to the SDP
+    # on the reference case (README, "Which solver") for ~7 ms more per round.
+    sca_steps = 2
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
