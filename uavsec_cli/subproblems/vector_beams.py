@@ -104,11 +104,10 @@ class VectorBeamformingProblem(Subproblem):
     """
 
     stage = "P5"
-    # One SDP solve of P5.2 reaches the optimum of its relaxation; one SCA solve
-    # only that of a local bound, which undervalues more beam power at moderate
-    # SINR. Two solves per P5 step closed most of the secrecy gap to the SDP
-    # on the reference case (README, "Which solver") for ~7 ms more per round.
-    sca_steps = 2
+    # sca_steps = 2 (two SCA solves per P5 step) was measured and not kept: on
+    # the reference case it moved the mean secrecy from 97.4 % to 98.3 % of
+    # the SDP's at N = 4 but from 100.2 % to 99.3 % at N = 8, and halved the
+    # solver-time advantage (4.1x -> 2.8x at N = 4, 36x -> 21x at N = 8).
 
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
