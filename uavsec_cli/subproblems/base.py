@@ -212,7 +212,6 @@ class Subproblem:
 
     stage = ""
     attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
-    sca_steps = 1  # convex solves per step, each re-expanding the bounds at the last result
 
     def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse
@@ -232,26 +231,16 @@ class Subproblem:
     def step(self, it, data):
         """Update the parameters from the iterate, solve, return (new iterate, SolveStats).
 
-        ``sca_steps`` solves run in turn, each from the previous one's result.
-        On a failure the iterate reached so far is returned, with the status.
-        The status is the first that is not plain "optimal" (else "optimal");
-        the solver time is summed over the solves.
+        On failure the previous iterate is returned unchanged, with the status.
         """
         t0 = time.perf_counter()
-        total_s, statuses, solver = 0.0, [], ""
-        for _ in range(self.sca_steps):
-            if not self.reuse:
-                self._build()
-            self._set(it, data)
-            status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
-                                                             self.attempts)
-            total_s += solver_s
-            statuses.append(status)
-            if not ok:
-                return it, SolveStats(status, total_s, time.perf_counter() - t0, False, solver)
-            it = self._extract(it, data)
-        status = next((s for s in statuses if s != cp.OPTIMAL), cp.OPTIMAL)
-        return it, SolveStats(status, total_s, time.perf_counter() - t0, True, solver)
+        if not self.reuse:
+            self._build()
+        self._set(it, data)
+        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
+                                                         self.attempts)
+        new = self._extract(it, data) if ok else it
+        return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
 
 
 # Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N

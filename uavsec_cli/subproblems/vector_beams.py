@@ -104,7 +104,7 @@ class VectorBeamformingProblem(Subproblem):
     """
 
     stage = "P5"
-    # sca_steps = 2 (two SCA solves per P5 step) was measured and not kept: on
+    # Two SCA solves per P5 step were measured and not kept: on
     # the reference case it moved the mean secrecy from 97.4 % to 98.3 % of
     # the SDP's at N = 4 but from 100.2 % to 99.3 % at N = 8, and halved the
     # solver-time advantage (4.1x -> 2.8x at N = 4, 36x -> 21x at N = 8).
