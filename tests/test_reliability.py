@@ -343,28 +343,35 @@ def test_ctrl_c_inside_a_solve_is_not_a_solver_failure(monkeypatch, exc):
         solve_with_fallback(problem, variables)
 
 
-def test_the_clarabel_attempt_matches_cvxpys_own_solve():
-    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve."""
+def every_subproblem():
+    """(case data, method, subproblem): P4, P5 and P6 of both methods, compiled for the tiny scenario."""
     from uavsec_cli.control.alternating import subproblems_for
     from uavsec_cli.control.case_data import case_data
-    from uavsec_cli.control.initial import initial_iterate
 
     data = case_data(load_scenario_text(scenario_text()))
-    opts = base.ATTEMPTS[0][1]
     for method in ("sdp", "vector"):
         probs = subproblems_for(data, data.horizon_slots, True, method)
         for sub in (probs.trajectory, probs.beamforming, probs.noise):
-            sub.v_prev = data.v_initial
-            sub._set(initial_iterate(data.start, data), data)
-            solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
-            ours = {v.id: v.value for v in sub.problem.variables()}
-            status, value = sub.problem.status, sub.problem.value
-            sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
-            assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
-            assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
-            for v in sub.problem.variables():
-                np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12,
-                                           err_msg=f"{method} {sub.stage} {v.name()}")
+            yield data, method, sub
+
+
+def test_the_clarabel_attempt_matches_cvxpys_own_solve():
+    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve."""
+    from uavsec_cli.control.initial import initial_iterate
+
+    opts = base.ATTEMPTS[0][1]
+    for data, method, sub in every_subproblem():
+        sub.v_prev = data.v_initial
+        sub._set(initial_iterate(data.start, data), data)
+        solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
+        ours = {v.id: v.value for v in sub.problem.variables()}
+        status, value = sub.problem.status, sub.problem.value
+        sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
+        assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
+        assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
+        for v in sub.problem.variables():
+            np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12,
+                                       err_msg=f"{method} {sub.stage} {v.name()}")
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -402,31 +409,25 @@ def test_an_inaccurate_scs_point_outside_a_constraints_domain_is_not_used(monkey
 
 def test_every_subproblem_checks_all_its_variables(monkeypatch):
     """step() hands every variable of the problem to the NaN guard, auxiliaries included."""
-    from uavsec_cli.control.alternating import subproblems_for
-    from uavsec_cli.control.case_data import case_data
     from uavsec_cli.control.initial import initial_iterate
 
-    scenario = load_scenario_text(scenario_text())
-    data = case_data(scenario)
     real = base.solve_attempt
-    for method in ("sdp", "vector"):
-        probs = subproblems_for(data, data.horizon_slots, True, method)
-        for sub in (probs.trajectory, probs.beamforming, probs.noise):
-            for var in sub.problem.variables():
-                def solve(*args, _var=var):
-                    out = real(*args)
-                    if _var.value is not None:
-                        _var.save_value(np.full(_var.shape, np.nan))
-                    return out
+    for data, method, sub in every_subproblem():
+        kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
+        for var in sub.problem.variables():
+            def solve(*args, _var=var):
+                out = real(*args)
+                if _var.value is not None:
+                    _var.save_value(np.full(_var.shape, np.nan))
+                return out
 
-                monkeypatch.setattr(base, "solve_attempt", solve)
-                it = initial_iterate(data.start, data)
-                kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
-                new, stats = sub.step(it, data, **kwargs)
-                assert not stats.ok and new is it, (method, sub.stage, var.name())
-            monkeypatch.setattr(base, "solve_attempt", real)
-            _, stats = sub.step(initial_iterate(data.start, data), data, **kwargs)
-            assert stats.ok, (method, sub.stage, stats.status)  # the NaN left nothing behind
+            monkeypatch.setattr(base, "solve_attempt", solve)
+            it = initial_iterate(data.start, data)
+            new, stats = sub.step(it, data, **kwargs)
+            assert not stats.ok and new is it, (method, sub.stage, var.name())
+        monkeypatch.setattr(base, "solve_attempt", real)
+        _, stats = sub.step(initial_iterate(data.start, data), data, **kwargs)
+        assert stats.ok, (method, sub.stage, stats.status)  # the NaN left nothing behind
 
 
 def load_scenario_text(text: str):

@@ -17,7 +17,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, principal
-from .base import (elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
                    real_psd_variable, real_rows)
 from .beamforming import _traces, normalised_channels, transmit_budget
 
@@ -35,10 +35,7 @@ class ArtificialNoiseProblem(Subproblem):
             self.M.append(X)
             cons += structure
         self.Z = [cp.Variable(K + 1) for _ in range(H)]  # Tr(H_k M), then Tr(G M)
-        self.Rv = cp.Variable((H, K))
-        self.Cv = cp.Variable((H, K))
-        self.sr = cp.Variable((H, K), nonneg=True)
-        self.sc = cp.Variable((H, K), nonneg=True)
+        self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         p = self.par = {
             "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
             "U": cp.Parameter((H, 2 * N * N)),  # real_rows of delta u_j u_j^H
@@ -71,10 +68,7 @@ class ArtificialNoiseProblem(Subproblem):
                 trM <= p["budget"][j],
             ]
             cost += p["w_tx"] * trM - self.rank_lin[j]
-        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
-        cons += rate_cons
-        cost += rate_cost
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
         p, H = self.par, self.H

@@ -219,6 +219,18 @@ class Subproblem:
         self._build()
         assert self.problem.is_dpp(), f"{type(self).__name__} is not DPP"
 
+    def _rate_variables(self, rows: int) -> None:
+        """Rv, Cv (bounds of R_k and C_e,k) and their slacks sr, sc, each (rows, K)."""
+        self.Rv = cp.Variable((rows, self.K))  # lower bounds of R_k
+        self.Cv = cp.Variable((rows, self.K))  # upper bounds of C_e,k
+        self.sr = cp.Variable((rows, self.K), nonneg=True)  # slack of R_k >= R_min
+        self.sc = cp.Variable((rows, self.K), nonneg=True)  # slack of C_e,k <= R_max
+
+    def _elastic_problem(self, cost, cons: list) -> cp.Problem:
+        """Minimise cost plus the priced rate slacks, subject to cons and the elastic rate constraints."""
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, self.par)
+        return cp.Problem(cp.Minimize(cost + rate_cost), cons + rate_cons)
+
     def _build(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 

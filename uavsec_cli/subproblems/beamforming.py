@@ -21,7 +21,7 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
-from .base import (elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
+from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
                    real_psd_variable, real_rows)
 
 
@@ -61,10 +61,7 @@ class BeamformingProblem(Subproblem):
             self.W.append(row)
         # Z[j][r][k] = Tr(H_jk W_jr) for k < K; Z[j][r][K] = Tr(G_j W_jr).
         self.Z = [[cp.Variable(K + 1) for _ in range(K)] for _ in range(H)]
-        self.Rv = cp.Variable((H, K))  # lower bounds of R_k
-        self.Cv = cp.Variable((H, K))  # upper bounds of C_e,k
-        self.sr = cp.Variable((H, K), nonneg=True)  # slack of R_k >= R_min
-        self.sc = cp.Variable((H, K), nonneg=True)  # slack of C_e,k <= R_max
+        self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         p = self.par = {
             # One parameter per kind, sliced per slot: fewer, larger updates per solve.
             "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
@@ -97,10 +94,7 @@ class BeamformingProblem(Subproblem):
             self.eve_ub.append(cp.multiply(p["invE"][j], eve) + p["kapE"][j])
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], cp.sum(tr) <= p["budget"][j]]
             cost += p["w_tx"] * cp.sum(tr) - cp.sum(self.rank_lin[j])
-        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
-        cons += rate_cons
-        cost += rate_cost
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
         p, K, H = self.par, self.K, self.H

@@ -109,10 +109,7 @@ class TrajectoryProblem(Subproblem):
         })
         s_u = cp.Variable((S, K))
         s_e = cp.Variable(S)
-        Rv = cp.Variable((S, K))
-        Cv = cp.Variable((S, K))
-        sr = cp.Variable((S, K), nonneg=True)
-        sc = cp.Variable((S, K), nonneg=True)
+        self._rate_variables(S)  # Rv, Cv and their slacks sr, sc
         self.s_u, self.s_e = s_u, s_e
         # The bounds' right-hand sides [j][k], kept for tests: R_k >= rate_lb, C_e,k <= eve_ub.
         self.rate_lb = [[None] * K for _ in range(S)]
@@ -130,10 +127,10 @@ class TrajectoryProblem(Subproblem):
                     + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j])
                 cons += [
                     s_u[j, k] <= cp.log(p["Lc_u"][j * K + k] @ x + p["L0_u"][j, k]),
-                    Rv[j, k] <= self.rate_lb[j][k],
-                    Cv[j, k] >= self.eve_ub[j][k],
+                    self.Rv[j, k] <= self.rate_lb[j][k],
+                    self.Cv[j, k] >= self.eve_ub[j][k],
                 ]
-        rate_cons, rate_cost = elastic_rate_terms(Rv, Cv, sr, sc, p)
+        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
         cons += rate_cons
         return rate_cost
 

@@ -50,7 +50,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
+from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
 
 RATE_BOUNDS = ("log_sinr", "qol")
@@ -118,10 +118,7 @@ class VectorBeamformingProblem(Subproblem):
         # x[j][:, k] = [Re w_jk; Im w_jk]
         self.x = [cp.Variable((2 * N, K), name=f"w{j}") for j in range(H)]
         self.lam = cp.Variable((H, K)) if log_sinr else None  # lambda_jk <= ln Re(l_jk w_jk)
-        self.Rv = cp.Variable((H, K))  # lower bounds of R_k
-        self.Cv = cp.Variable((H, K))  # upper bounds of C_e,k
-        self.sr = cp.Variable((H, K), nonneg=True)  # slack of R_k >= R_min
-        self.sc = cp.Variable((H, K), nonneg=True)  # slack of C_e,k <= R_max
+        self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         # Row (j, k) of a "lin" parameter is row j K + k; of an "amp" parameter rows 2(j K + k) + {0, 1}.
         p = self.par = {
             # log_sinr: Re-row of l_jk (unit norm); qol: Re-row of conj(a^n) h^H / I^n
@@ -162,10 +159,7 @@ class VectorBeamformingProblem(Subproblem):
             power = cp.sum_squares(x)
             cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], power <= p["budget"][j]]
             cost += p["w_tx"] * power
-        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
-        cons += rate_cons
-        cost += rate_cost
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
         p, H, K = self.par, self.H, self.K

@@ -33,7 +33,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import elastic_rate_parameters, elastic_rate_terms, set_elastic_rate_parameters, LN2, Subproblem
+from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
 from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
@@ -65,10 +65,7 @@ class VectorNoiseProblem(Subproblem):
     def _build(self) -> None:
         K, N, H = self.K, self.N, self.H
         self.x = [cp.Variable(2 * N, name=f"m{j}") for j in range(H)]  # [Re m_j; Im m_j]
-        self.Rv = cp.Variable((H, K))
-        self.Cv = cp.Variable((H, K))
-        self.sr = cp.Variable((H, K), nonneg=True)
-        self.sc = cp.Variable((H, K), nonneg=True)
+        self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         # Row (j, k) of a Re-row parameter is row j K + k; of an amplitude parameter rows 2(j K + k) + {0, 1}.
         p = self.par = {
             "Lz": cp.Parameter((H * K, 2 * N)),  # Re-rows of conj(z^n) h_jk^H: Lz m = Re(conj(z^n) z)
@@ -106,10 +103,7 @@ class VectorNoiseProblem(Subproblem):
                 power <= p["budget"][j],
             ]
             cost += p["w_tx"] * power
-        rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
-        cons += rate_cons
-        cost += rate_cost
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
         p, H, K = self.par, self.H, self.K
