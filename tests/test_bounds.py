@@ -8,8 +8,6 @@ values and compared with the exact model of ``uavsec_cli.model``.
 
 from __future__ import annotations
 
-import dataclasses
-
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -23,29 +21,13 @@ from uavsec_cli.model.channel import path_gain
 from uavsec_cli.model.motion import propagate
 from uavsec_cli.model.power import power_upper_bound, propulsion_power
 from uavsec_cli.model.rates import rates_matrices
-from uavsec_cli.scenario.schema import MPC, UAV, Channel, Eavesdropper, Scenario, User
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
-KM = 1000.0
-from bound_settings import FAST, STEPS
+from bound_settings import BASE, FAST, STEPS, VARIANT
 
-BASE = Scenario(
-    name="bounds",
-    uav=UAV(start_m=(0.0, 0.0, 700.0), goal_m=(3000.0, 0.0, 700.0)),
-    users=(User((600.0, 300.0)), User((1200.0, -300.0))),
-    eavesdropper=Eavesdropper((900.0, 250.0)),
-    mpc=MPC(horizon=2),
-)
-# A second shape: three users, a tilted array, a different path loss and horizon.
-VARIANT = dataclasses.replace(
-    BASE,
-    uav=dataclasses.replace(BASE.uav, array_axis=(1.0, 1.0, 0.0), start_m=(100.0, -50.0, 600.0)),
-    users=BASE.users + (User((300.0, -400.0)),),
-    channel=dataclasses.replace(Channel(), alpha_user=2.8, alpha_eve=2.2),
-    mpc=MPC(horizon=3),
-)
+KM = 1000.0
 
 
 class Setup:

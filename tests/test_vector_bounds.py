@@ -23,31 +23,18 @@ from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.control.objective import evaluate, rank_penalty_terms
 from uavsec_cli.model.motion import propagate
 from uavsec_cli.model.rates import rates_vectors
-from uavsec_cli.scenario.schema import MPC, UAV, Channel, Eavesdropper, Limits, Scenario, User
+from uavsec_cli.scenario.schema import Limits
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem, normalised_rows
 from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem, floor_expansion_point
 
-from bound_settings import FAST, STEPS
+import bound_settings
+from bound_settings import BASE, FAST, STEPS
 
-BASE = Scenario(
-    name="vector-bounds",
-    uav=UAV(start_m=(0.0, 0.0, 700.0), goal_m=(3000.0, 0.0, 700.0)),
-    users=(User((600.0, 300.0)), User((1200.0, -300.0))),
-    eavesdropper=Eavesdropper((900.0, 250.0)),
-    mpc=MPC(horizon=2),
-)
-# Three users, a tilted array, other path loss and horizon, and an AN floor.
-VARIANT = dataclasses.replace(
-    BASE,
-    uav=dataclasses.replace(BASE.uav, array_axis=(1.0, 1.0, 0.0), start_m=(100.0, -50.0, 600.0)),
-    users=BASE.users + (User((300.0, -400.0)),),
-    channel=dataclasses.replace(Channel(), alpha_user=2.8, alpha_eve=2.2),
-    limits=dataclasses.replace(Limits(), an_power_min_w=0.2),
-    mpc=MPC(horizon=3),
-)
+# The shared variant (three users, a tilted array, other path loss and horizon) with an AN floor.
+VARIANT = dataclasses.replace(bound_settings.VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2))
 BOUNDS = ("log_sinr", "qol")
 
 
