@@ -15,8 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
 import pytest
+from result_tables import assert_same_tables
 from typer.testing import CliRunner
 
 from uavsec_cli import store
@@ -50,8 +50,6 @@ model = "gaussian"
 std_m = 3.0
 """
 UAVSEC = [sys.executable, "-c", "from uavsec_cli.cli import app; app(prog_name='uavsec')"]
-TIMING = {"cases": ["wall_s", "solver_s"], "slots": ["step_wall_s", "solver_s"],
-          "users": [], "iterations": ["solver_s"]}
 KEYS = {"cases": ["case_id"], "slots": ["case_id", "slot"], "users": ["case_id", "slot", "user"],
         "iterations": ["case_id", "slot", "iteration", "stage"]}
 
@@ -117,12 +115,6 @@ def assert_consistent_store(root: Path, expected: set[str]) -> None:
     manifest = store.read_manifest(root)
     assert manifest["state"] == "finished" and set(manifest["cases"]) == expected
 
-
-def assert_same_tables(a: Path, b: Path) -> None:
-    for table in TABLES:
-        left = store.read_table(a, table).drop(columns=TIMING[table])
-        right = store.read_table(b, table).drop(columns=TIMING[table])
-        pd.testing.assert_frame_equal(left, right, check_exact=True, obj=table)
 
 
 def test_a_second_run_into_a_busy_folder_fails_fast_and_writes_nothing(scenario_file, expected, tmp_path):

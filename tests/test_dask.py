@@ -7,14 +7,13 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
 import pytest
 import runner_doubles as doubles
+from result_tables import assert_same_tables
 from typer.testing import CliRunner
 
 from uavsec_cli import runner, store
 from uavsec_cli.cli import app
-from uavsec_cli.records import TABLES
 from uavsec_cli.runner import run_sweep
 
 if os.environ.get("CI"):  # CI installs the extra (make test): the Dask path must be tested there
@@ -24,21 +23,11 @@ else:
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "scenarios" / "ci" / "benchmarks.toml"  # online_mpc, offline_mpc, bcd
-TIMING = {"cases": ["wall_s", "solver_s"], "slots": ["step_wall_s", "solver_s"],
-          "users": [], "iterations": ["solver_s"]}
 
 
 def invoke(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
-
-def assert_same_tables(a: Path, b: Path) -> None:
-    """Two results folders hold the same four tables, timing columns aside, exactly."""
-    for table in TABLES:
-        left = store.read_table(a, table).drop(columns=TIMING[table])
-        right = store.read_table(b, table).drop(columns=TIMING[table])
-        assert len(left) > 0, table
-        pd.testing.assert_frame_equal(left, right, check_exact=True, obj=table)
 
 
 @pytest.fixture(scope="module")

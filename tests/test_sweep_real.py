@@ -14,19 +14,16 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from result_tables import assert_same_tables
 from typer.testing import CliRunner
 
 from uavsec_cli import store
 from uavsec_cli.cli import app
-from uavsec_cli.records import TABLES
 from uavsec_cli.scenario import expand_cases, load_scenario
 
 # Timing columns differ from run to run; every other column must match exactly.
-TIMING = {"cases": ["wall_s", "solver_s"], "slots": ["step_wall_s", "solver_s"],
-          "users": [], "iterations": ["solver_s"]}
 
 # scenarios/ci/benchmarks.toml without bcd (the slow one), three seeds: 6 cases
 # of ~0.2-0.5 s, two shapes, so each worker runs several cases of one shape.
@@ -66,14 +63,6 @@ def run_cli(*args) -> None:
     result = CliRunner().invoke(app, ["run", *map(str, args)])
     assert result.exit_code == 0, result.output
 
-
-def assert_same_tables(a: Path, b: Path) -> None:
-    """Two results folders hold the same four tables, timing columns aside, exactly."""
-    for table in TABLES:
-        left = store.read_table(a, table).drop(columns=TIMING[table])
-        right = store.read_table(b, table).drop(columns=TIMING[table])
-        assert len(left) > 0, table
-        pd.testing.assert_frame_equal(left, right, check_exact=True, obj=table)
 
 
 def visible_case_files_are_whole(root: Path) -> None:
