@@ -21,6 +21,14 @@ iterate below it (e.g. m^n = 0, whose tangent 0 >= floor is infeasible) the
 floor's tangent is taken at m^n scaled up to the floor, or at the AN aimed at
 the eavesdropper if m^n = 0: still an inner bound of the true constraint.
 
+Two choices made by the exact Phi, slot by slot, keep the step monotone:
+- before the solve, m^n may be swapped for AN of the same power pointed
+  afresh (expansion.py);
+- after it, AN above the floor is lowered to the floor where that lowers
+  Phi. The floor's tangent is an inner bound that charges for turning the AN:
+  a turn by an angle t needs |m|^2 >= floor / cos^2 t. So the solve often
+  ends above the floor where the SDP, whose Tr M >= floor is exact, sits on it.
+
 The variable is real, [Re m; Im m] (2N), as in the vector P5; tangent
 coefficients are folded into real Parameter rows (e.g. invI |h^H m|^2 =
 |sqrt(invI) h^H m|^2), so parameters only multiply m linearly inside
@@ -35,6 +43,7 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
+from .expansion import best_per_slot, lifted, noise_candidates
 from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
 TINY_AN = 1e-12  # |m^n|^2 [W] below which m^n counts as zero for the floor's tangent
@@ -55,6 +64,15 @@ def floor_expansion_point(m: np.ndarray, g: np.ndarray, an_min: float) -> np.nda
         else:  # aim at the eavesdropper, as the initial iterate does
             m[j] = np.sqrt(an_min) * np.conj(g[j]) / np.linalg.norm(g[j])
     return m
+
+
+def lowered_to_floor(it: Iterate, data: CaseData) -> Iterate:
+    """``it`` with each slot's AN above the floor scaled down to it, where that lowers the slot's Phi."""
+    if data.an_min_w <= 0.0:
+        return it
+    tr = np.real(np.einsum("jii->j", it.M))
+    scale = np.where(tr > data.an_min_w, data.an_min_w / np.where(tr > 0.0, tr, 1.0), 1.0)
+    return best_per_slot(it, data, "M", [it.M * scale[:, None, None]])
 
 
 class VectorNoiseProblem(Subproblem):
@@ -137,6 +155,15 @@ class VectorNoiseProblem(Subproblem):
         p["an_min"].value = an_min
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w
         set_elastic_rate_parameters(p, data)
+
+    def step(self, it, data):
+        """Solve from the best expansion point per slot, then lower the AN to its floor where that pays."""
+        m = rank_one_vector(it.M)
+        start = best_per_slot(it, data, "M", [lifted(c) for c in noise_candidates(it, data, m)])
+        new, stats = super().step(start, data)
+        if not stats.ok:
+            return it, stats
+        return lowered_to_floor(new, data), stats
 
     def noise(self) -> np.ndarray:
         """The solution's AN vectors m (H, N)."""
