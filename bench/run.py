@@ -26,7 +26,7 @@ import numpy as np
 
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.scenario import expand_cases, scenario_to_toml
-from uavsec_cli.scenario.schema import MPC, UAV, Scenario, Solver, User
+from uavsec_cli.scenario.schema import MPC, UAV, Disturbance, Eavesdropper, Limits, Scenario, Solver, User
 
 warnings.simplefilter("ignore")
 HERE = Path(__file__).resolve().parent
@@ -173,6 +173,56 @@ def methods(out: list[str], quick: bool) -> None:
                       "wall sdp [ms]", "wall vector [ms]", "p95 wall vector [ms]"], rows))
 
 
+def unseen_scenarios(count: int, seed: int = 7) -> list[Scenario]:
+    """Random small scenarios that no test or tuning used: K 2-4, N 4-8, floors, disturbances."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        K, N = int(rng.integers(2, 5)), int(rng.choice([4, 4, 6, 8]))
+        length, z = float(rng.uniform(1500, 2600)), float(rng.uniform(500, 750))
+        horizon, rounds = int(rng.integers(3, 6)), int(rng.integers(2, 4))
+        floor = float(rng.choice([0.0, 0.0, 0.3, 0.6]))
+        users = tuple(User((float(rng.uniform(0.15, 0.85) * length), float(rng.uniform(-400, 400))))
+                      for _ in range(K))
+        eve = Eavesdropper((float(rng.uniform(0.2, 0.8) * length), float(rng.uniform(-300, 300))))
+        kind = str(rng.choice(["none", "gaussian", "wind"]))
+        disturbance = {"none": Disturbance(), "gaussian": Disturbance(model="gaussian", std_m=3.0),
+                       "wind": Disturbance(model="wind", std_m=2.0, wind_mps=(0.5, 0.5, 0.0))}[kind]
+        base = Scenario()
+        out.append(dataclasses.replace(
+            base, name=f"unseen{i}", seeds=(i,), users=users, eavesdropper=eve, disturbance=disturbance,
+            uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, z), goal_m=(length, 0.0, z), antennas=N),
+            limits=dataclasses.replace(base.limits, an_power_min_w=floor),
+            mpc=dataclasses.replace(base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=25)))
+    return out
+
+
+def unseen(out: list[str], quick: bool) -> None:
+    """Both methods on random scenarios, each flown to the goal: the per-scenario secrecy ratio."""
+    rows, ratios = [], []
+    for sc in unseen_scenarios(6 if quick else 16):
+        flown = {}
+        for method in ("sdp", "vector"):
+            case = expand_cases(dataclasses.replace(sc, solver=Solver(method=method)))[0]
+            flown[method] = run_case(case).case
+        s, v = flown["sdp"], flown["vector"]
+        ratio = v["mean_secrecy_bps_hz"] / s["mean_secrecy_bps_hz"]
+        ratios.append(ratio)
+        rows.append([sc.name, len(sc.users), sc.uav.antennas, sc.mpc.horizon, sc.mpc.inner_iterations,
+                     f"{sc.limits.an_power_min_w:.1f}", sc.disturbance.model,
+                     f"{s['n_slots']} / {v['n_slots']}", f"{s['mean_secrecy_bps_hz']:.3f}",
+                     f"{v['mean_secrecy_bps_hz']:.3f}", f"{ratio:.3f}"])
+        print(f"  {sc.name}: vector / sdp {ratio:.3f}", file=sys.stderr)
+    ratios = np.array(ratios)
+    out.append(table("SDP against vector SCA on random unseen scenarios (each flown to the goal, one seed)",
+                     ["scenario", "K", "N", "N_p", "tau", "AN floor [W]", "disturbance", "slots sdp / vector",
+                      "secrecy sdp", "secrecy vector", "vector / sdp"], rows))
+    out.append(f"Vector / sdp mean secrecy over {len(ratios)} scenarios: mean **{ratios.mean():.3f}**, "
+               f"min {ratios.min():.3f}, max {ratios.max():.3f}; {int((ratios < 0.99).sum())} below 0.99. "
+               "The two flights part after a few slots, so a ratio compares two trajectories, not two "
+               "answers to one subproblem.\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller scaling grid")
@@ -182,12 +232,13 @@ def main() -> None:
            f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
            "Per-step statistics exclude slot 0 (compilation).\n"]
     sections = [("reference", lambda: reference(out)), ("scaling", lambda: scaling(out, args.quick)),
-                ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick))]
+                ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick)),
+                ("unseen", lambda: unseen(out, args.quick))]
     for name, run in sections:
         print(f"[bench] {name} ...", file=sys.stderr)
-        t0 = time.perf_counter()
+        t0, first = time.perf_counter(), len(out)
         run()
-        print(out[-1] if not out[-1].startswith("###") else out[-1], flush=True)
+        print("\n".join(out[first:]), flush=True)
         print(f"[bench] {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     args.out.write_text("\n".join(out))
     print(f"wrote {args.out}")
