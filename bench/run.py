@@ -24,7 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
+from uavsec_cli.control.alternating import alternate, subproblems_for
+from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
+from uavsec_cli.control.disturbance import true_disturbance
+from uavsec_cli.control.flight import applied
+from uavsec_cli.control.initial import initial_iterate, shifted
+from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario import expand_cases, scenario_to_toml
 from uavsec_cli.scenario.schema import MPC, UAV, Disturbance, Eavesdropper, Limits, Scenario, Solver, User
 
@@ -197,9 +203,37 @@ def unseen_scenarios(count: int, seed: int = 7) -> list[Scenario]:
     return out
 
 
+def on_sdp_states(sc: Scenario) -> dict[str, float]:
+    """Fly the SDP's flight; at every slot solve both methods from the same warm start.
+
+    Returns each method's secrecy summed over the slots (slot 0 of its plan,
+    transmitted vectors, at the measured position): the two optimisers compared
+    on identical states, without the drift between two flights.
+    """
+    case = expand_cases(dataclasses.replace(sc, solver=Solver(method="sdp")))[0]
+    data = case_data(case.scenario)
+    d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, data.max_slots, case.seed)
+    problems = {m: subproblems_for(data, data.horizon_slots, True, m) for m in ("sdp", "vector")}
+    q, v_prev, plan = data.start.copy(), data.v_initial.copy(), None
+    total = {"sdp": 0.0, "vector": 0.0}
+    for i in range(data.max_slots):
+        if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:
+            break
+        warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
+        for method, problem in problems.items():
+            result = alternate(warm.copy(), data, problem, v_prev, data.inner_iterations).iterate
+            _, w, m, _ = applied(result)
+            total[method] += float(rates_vectors(data.user_rows(q), data.eve_row(q), w, m,
+                                                 data.sigma2, data.sigma_e2)[2].sum())
+            if method == "sdp":
+                plan = result
+        q, v_prev = q + plan.v[0] * data.motion.slot_s + d[i], plan.v[0].copy()
+    return total
+
+
 def unseen(out: list[str], quick: bool) -> None:
     """Both methods on random scenarios, each flown to the goal: the per-scenario secrecy ratio."""
-    rows, ratios = [], []
+    rows, ratios, same_ratios = [], [], []
     for sc in unseen_scenarios(6 if quick else 16):
         flown = {}
         for method in ("sdp", "vector"):
@@ -207,20 +241,26 @@ def unseen(out: list[str], quick: bool) -> None:
             flown[method] = run_case(case).case
         s, v = flown["sdp"], flown["vector"]
         ratio = v["mean_secrecy_bps_hz"] / s["mean_secrecy_bps_hz"]
+        same = on_sdp_states(sc)
+        same_ratio = same["vector"] / same["sdp"]
         ratios.append(ratio)
+        same_ratios.append(same_ratio)
         rows.append([sc.name, len(sc.users), sc.uav.antennas, sc.mpc.horizon, sc.mpc.inner_iterations,
                      f"{sc.limits.an_power_min_w:.1f}", sc.disturbance.model,
                      f"{s['n_slots']} / {v['n_slots']}", f"{s['mean_secrecy_bps_hz']:.3f}",
-                     f"{v['mean_secrecy_bps_hz']:.3f}", f"{ratio:.3f}"])
-        print(f"  {sc.name}: vector / sdp {ratio:.3f}", file=sys.stderr)
-    ratios = np.array(ratios)
+                     f"{v['mean_secrecy_bps_hz']:.3f}", f"{ratio:.3f}", f"{same_ratio:.3f}"])
+        print(f"  {sc.name}: vector / sdp {ratio:.3f} (on the sdp's states {same_ratio:.3f})", file=sys.stderr)
+    ratios, same_ratios = np.array(ratios), np.array(same_ratios)
     out.append(table("SDP against vector SCA on random unseen scenarios (each flown to the goal, one seed)",
                      ["scenario", "K", "N", "N_p", "tau", "AN floor [W]", "disturbance", "slots sdp / vector",
-                      "secrecy sdp", "secrecy vector", "vector / sdp"], rows))
+                      "secrecy sdp", "secrecy vector", "vector / sdp", "vector / sdp, on the sdp's states"],
+                     rows))
     out.append(f"Vector / sdp mean secrecy over {len(ratios)} scenarios: mean **{ratios.mean():.3f}**, "
                f"min {ratios.min():.3f}, max {ratios.max():.3f}; {int((ratios < 0.99).sum())} below 0.99. "
-               "The two flights part after a few slots, so a ratio compares two trajectories, not two "
-               "answers to one subproblem.\n")
+               "The two flights part after a few slots, so this ratio compares two trajectories. "
+               f"Solved from the same states (the sdp's flight, both methods from the same warm start "
+               f"at every slot): mean **{same_ratios.mean():.3f}**, min {same_ratios.min():.3f}, "
+               f"max {same_ratios.max():.3f}; {int((same_ratios < 0.99).sum())} below 0.99.\n")
 
 
 def main() -> None:
