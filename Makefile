@@ -35,7 +35,7 @@ figures: $(STAMP)
 	$(BIN)/uavsec plot results --out figures
 
 # Timing per MPC step, rebuild baseline, scaling grid, throughput, sdp vs vector;
-# prints the tables and writes bench/results.md (about 10 minutes on 2 cores).
+# prints the tables and writes bench/results.md (about 11 minutes on 2 cores).
 bench: $(STAMP)
 	$(BIN)/python bench/run.py
 
