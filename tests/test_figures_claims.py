@@ -22,19 +22,24 @@ from uavsec_cli.store import read_table
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
-# (folder of scenario files, prefix of their results folders)
-SETS = {"ci": (SCENARIOS / "ci", "ci-"), "paper": (SCENARIOS, "")}
+# (folder of scenario files, prefix of their results folders, extra `uavsec run` options);
+# "ci-vector" checks that the claims hold, and the figures draw, with the vector solver too.
+SETS = {"ci": (SCENARIOS / "ci", "ci-", []), "ci-vector": (SCENARIOS / "ci", "ci-", ["--method", "vector"]),
+        "paper": (SCENARIOS, "", [])}
 
 
 @pytest.fixture(scope="module", params=[
-    "ci", pytest.param("paper", marks=pytest.mark.slow)])
+    "ci", "ci-vector", pytest.param("paper", marks=pytest.mark.slow)])
 def results(request, tmp_path_factory):
-    folder, prefix = SETS[request.param]
+    folder, prefix, options = SETS[request.param]
     out = tmp_path_factory.mktemp(f"results-{request.param}")
     runner = CliRunner()
     for fig in FIGURES:
-        res = runner.invoke(app, ["run", str(folder / f"{fig}.toml"), "--out", str(out), "--workers", "2"])
+        res = runner.invoke(app, ["run", str(folder / f"{fig}.toml"), "--out", str(out), "--workers", "2",
+                                  *options])
         assert res.exit_code == 0, res.output
+        solver = set(read_table(out / f"{prefix}{fig}", "cases").method_solver)
+        assert solver == {"vector" if "vector" in options else "sdp"}, solver
     return out, prefix
 
 

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from uavsec_cli.control.alternating import subproblems_for
 from uavsec_cli.control.case_data import case_data, rank1_gap, rank_one_vector
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import evaluate, penalized_per_slot, rank_penalty_terms
+from uavsec_cli.control.objective import best_per_slot, evaluate, penalized_per_slot, rank_penalty_terms
 from uavsec_cli.model.motion import propagate
 from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario.schema import Limits
@@ -28,7 +28,6 @@ from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem, normalised_rows
-from uavsec_cli.subproblems.expansion import beam_candidates, best_per_slot, noise_candidates
 from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem, floor_expansion_point, lowered_to_floor
 
 import bound_settings
@@ -391,47 +390,11 @@ def test_penalized_per_slot_sums_to_phi(setup):
         assert per_slot.sum() == pytest.approx(phi(it, d), rel=1e-12, abs=1e-12)
 
 
-def test_beam_candidates_keep_powers_and_point_at_the_users(setup):
-    s, d = setup, setup.data
-    it, wn, _ = perturbed_iterate(s, 11)
-    mrt, rzf = beam_candidates(it, d, wn)
-    rows = d.user_rows(it.q[: s.H])
-    for c in (mrt, rzf):
-        np.testing.assert_allclose(np.linalg.norm(c, axis=-1), np.linalg.norm(wn, axis=-1), rtol=1e-12)
-    # maximum ratio: |h^H w| = |h| |w|
-    np.testing.assert_allclose(np.abs(np.einsum("jka,jka->jk", rows, mrt)),
-                               np.linalg.norm(rows, axis=-1) * np.linalg.norm(wn, axis=-1), rtol=1e-9)
-    # regularised zero forcing at high power leaks far less to the other users than maximum ratio
-    loud = np.sqrt(1e6) * wn / np.linalg.norm(wn, axis=-1, keepdims=True)
-    _, zf = beam_candidates(it, d, loud)
-    leak = lambda w: np.abs(np.einsum("jra,jka->jrk", rows, w)) ** 2  # noqa: E731
-    off = ~np.eye(d.K, dtype=bool)
-    own_zf, own_mrt = np.einsum("jkk->jk", leak(zf)), np.einsum("jkk->jk", leak(mrt))
-    assert np.all(leak(zf)[:, off].max(axis=-1) < 1e-3 * own_zf.min(axis=-1))
-    assert np.all(leak(zf)[:, off].sum() / own_zf.sum() < leak(mrt)[:, off].sum() / own_mrt.sum())
-
-
-def test_noise_candidates_keep_power_and_spare_the_users(setup):
-    s, d = setup, setup.data
-    it, _, mn = perturbed_iterate(s, 12)
-    candidates = noise_candidates(it, d, mn)
-    assert len(candidates) == (2 if d.N > d.K else 1)
-    for c in candidates:
-        np.testing.assert_allclose(np.linalg.norm(c, axis=-1), np.linalg.norm(mn, axis=-1), rtol=1e-12)
-    eve = d.eve_row(it.q[: s.H])
-    np.testing.assert_allclose(np.abs(np.einsum("ja,ja->j", eve, candidates[0])),
-                               np.linalg.norm(eve, axis=-1) * np.linalg.norm(mn, axis=-1), rtol=1e-9)
-    if d.N > d.K:  # the second lies in the users' null space, and still reaches the eavesdropper
-        rows = d.user_rows(it.q[: s.H])
-        at_users = np.abs(np.einsum("jka,ja->jk", rows, candidates[1]))
-        assert np.all(at_users < 1e-9 * np.linalg.norm(rows, axis=-1) * np.linalg.norm(mn, axis=-1)[:, None])
-        assert np.all(np.abs(np.einsum("ja,ja->j", eve, candidates[1])) > 0.0)
-
-
 def test_best_per_slot_takes_the_lowest_phi_in_every_slot(setup):
     s, d = setup, setup.data
-    it, wn, mn = perturbed_iterate(s, 13)
-    cands = [lift(c, c)[0] for c in beam_candidates(it, d, wn)]
+    it, wn, _ = perturbed_iterate(s, 13)
+    rng = np.random.default_rng(13)
+    cands = [it.W * 0.5, it.W * 1.5, lift(*(2 * [wn + 0.2 * crandn(rng, *wn.shape)]))[0]]
     best = best_per_slot(it, d, "W", cands)
     per_slot = [penalized_per_slot(it, d)]
     for c in cands:
@@ -439,43 +402,33 @@ def test_best_per_slot_takes_the_lowest_phi_in_every_slot(setup):
         trial.W = c
         per_slot.append(penalized_per_slot(trial, d))
     np.testing.assert_allclose(penalized_per_slot(best, d), np.min(per_slot, axis=0), rtol=1e-12)
+    assert not np.array_equal(best.W, it.W)  # some candidate won somewhere
     np.testing.assert_array_equal(best.M, it.M)  # the other field is untouched
     np.testing.assert_array_equal(it.W, perturbed_iterate(s, 13)[0].W)  # and so is the input
-    # a broken candidate (NaN power) is never taken
-    broken = np.full_like(it.W, np.nan)
-    np.testing.assert_array_equal(best_per_slot(it, d, "W", [broken]).W, it.W)
+    # a candidate that is not finite is never taken
+    np.testing.assert_array_equal(best_per_slot(it, d, "W", [np.full_like(it.W, np.nan)]).W, it.W)
 
 
-def test_vector_steps_end_below_every_candidate(setup):
-    """The P5 and P6 steps' Phi lies, slot by slot, below the iterate's and every candidate's."""
-    s, d = setup, setup.data
-    for seed in (21, 22):
-        it, wn, mn = perturbed_iterate(s, seed)
-        for prob, field, cands in ((s.p5["log_sinr"], "W", beam_candidates(it, d, wn)),
-                                   (s.p6, "M", noise_candidates(it, d, mn))):
-            new, stats = prob.step(it, d)
-            assert stats.ok, stats.status
-            after = penalized_per_slot(new, d)
-            floor = [penalized_per_slot(it, d)]
-            for c in cands:
-                trial = it.copy()
-                setattr(trial, field, lift(c, c)[0])
-                floor.append(penalized_per_slot(trial, d))
-            lowest = np.min(floor, axis=0)
-            assert np.all(after <= lowest + 1e-6 * np.maximum(1.0, np.abs(lowest))), (after, lowest)
-
-
-def test_an_above_the_floor_is_lowered_when_that_pays():
-    """lowered_to_floor: AN with slack power above the floor is scaled down, never below the floor."""
-    d = case_data(dataclasses.replace(VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2)))
+def deaf_an_iterate(d):
+    """The initial iterate with AN at 3x a 0.2 W floor, in slots 1.. aimed where the eavesdropper cannot hear it."""
     it = initial_iterate(d.start, d)
     H = it.v.shape[0]
     # AN the eavesdropper cannot hear (g^H m = 0): it only costs power and interferes
     eve, u = d.eve_row(it.q[:H]), np.conj(d.user_rows(it.q[:H])[:, 0])
     deaf = u - np.conj(eve) * (np.einsum("ja,ja->j", eve, u) / np.sum(np.abs(eve) ** 2, axis=-1))[:, None]
-    m = deaf * np.sqrt(0.6 / np.sum(np.abs(deaf) ** 2, axis=-1, keepdims=True))  # 3x the floor
+    m = deaf * np.sqrt(0.6 / np.sum(np.abs(deaf) ** 2, axis=-1, keepdims=True))
     m[0] = rank_one_vector(it.M)[0] * np.sqrt(0.6 / np.real(np.trace(it.M[0])))  # slot 0: at the eavesdropper
     it.M = lift(m, m)[1]
+    return it
+
+
+FLOORED = dataclasses.replace(VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2))
+
+
+def test_an_above_the_floor_is_lowered_when_that_pays():
+    """lowered_to_floor: AN with slack power above the floor is scaled down, never below the floor."""
+    d = case_data(FLOORED)
+    it = deaf_an_iterate(d)
     out = lowered_to_floor(it, d)
     assert np.all(penalized_per_slot(out, d) <= penalized_per_slot(it, d))
     tr = np.real(np.einsum("jii->j", out.M))
@@ -486,3 +439,17 @@ def test_an_above_the_floor_is_lowered_when_that_pays():
     np.testing.assert_allclose(tr[~lowered], 0.6, rtol=1e-12)
     no_floor = dataclasses.replace(d, an_min_w=0.0)
     assert lowered_to_floor(it, no_floor) is it
+
+
+def test_p6_step_ends_on_the_floor_where_its_tangent_stopped_short():
+    """From AN at 3x the floor, the floor's tangent keeps |m|^2 >= 0.4^2/0.6 in the solve; the step
+    still ends on the floor wherever that lowers Phi, and never raises Phi."""
+    d = case_data(FLOORED)
+    it = deaf_an_iterate(d)
+    p6 = VectorNoiseProblem(d.K, d.N, it.v.shape[0])
+    new, stats = p6.step(it, d)
+    assert stats.ok, stats.status
+    assert phi(new, d) <= phi(it, d) + 1e-6 * abs(phi(it, d))
+    tr = np.real(np.einsum("jii->j", new.M))
+    assert np.all(tr >= 0.2 * (1 - 1e-6))
+    np.testing.assert_allclose(tr[1:], 0.2, rtol=1e-9)  # below what the solve alone can reach

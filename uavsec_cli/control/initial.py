@@ -33,16 +33,16 @@ def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.
 
     q (H, 3) slot-start positions -> W (H, K, N, N), M (H, N, N).
     """
-    w = matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
+    w = _matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
     p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
     w = np.sqrt(p_beam) * w
-    m = np.sqrt(an_power) * matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
+    m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
     W = np.einsum("jka,jkb->jkab", w, np.conj(w))
     M = np.einsum("ja,jb->jab", m, np.conj(m))
     return W, M
 
 
-def matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:
+def _matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:
     """Unit maximum-ratio directions conj(h)/|h|; the steering direction where the gain underflows to 0."""
     norm = np.linalg.norm(rows, axis=-1, keepdims=True)
     fallback = np.conj(steering) / np.sqrt(steering.shape[-1])

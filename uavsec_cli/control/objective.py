@@ -75,8 +75,7 @@ def penalized_per_slot(it: Iterate, data: CaseData) -> np.ndarray:
 
     Slot j's terms depend on q_j, q_{j+1}, v_j, W_j and M_j only, so with the
     positions fixed (P5, P6) each slot can be compared on its own. All slots
-    are evaluated at once: the vector method calls this for every candidate
-    expansion point.
+    are evaluated at once.
     """
     H = it.v.shape[0]
     q = it.q[:H]
@@ -96,3 +95,25 @@ def penalized_per_slot(it: Iterate, data: CaseData) -> np.ndarray:
     rank = np.sum(rank_penalty_terms(it.W), axis=-1) + rank_penalty_terms(it.M)
     return (common - data.w_secrecy * np.sum(R - C, axis=-1)
             + data.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1) + data.rank1_penalty * rank)
+
+
+def best_per_slot(it: Iterate, data: CaseData, field: str, candidates: list[np.ndarray]) -> Iterate:
+    """A copy of ``it`` whose ``field`` ("W" or "M") takes, slot by slot, the lowest-Phi candidate.
+
+    ``candidates`` are arrays shaped like ``it.W`` or ``it.M``. A candidate
+    replaces a slot only if it strictly lowers that slot's exact Phi; one that
+    is not finite there is never taken.
+    """
+    best = it.copy()
+    phi = penalized_per_slot(it, data)
+    current = getattr(it, field)
+    for candidate in candidates:
+        finite = np.all(np.isfinite(candidate.reshape(candidate.shape[0], -1)), axis=1)
+        trial = it.copy()
+        setattr(trial, field, np.where(finite.reshape((-1,) + (1,) * (candidate.ndim - 1)), candidate, current))
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            trial_phi = penalized_per_slot(trial, data)
+        better = finite & (trial_phi < phi)
+        getattr(best, field)[better] = candidate[better]
+        phi = np.where(better, trial_phi, phi)
+    return best

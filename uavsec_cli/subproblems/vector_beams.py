@@ -36,9 +36,7 @@ log2(1 + (2t - 1) x^n) in the own beam and is -inf once the interference
 exceeds I^n (1 + 2x^n)/x^n (about 2 I^n): measured on the quickstart it ends
 3 % below the SDP's mean secrecy, against 0.3 % for "log_sinr" (README).
 
-All bounds are global and tight at w^n. Before each solve, each slot's w^n
-may be swapped for re-pointed beams of the same powers if that lowers the
-exact Phi (expansion.py). The variables are real: x_j = [Re w; Im w]
+All bounds are global and tight at w^n. The variables are real: x_j = [Re w; Im w]
 (2N x K), so cvxpy does no complex unpacking per solve, and a complex row r
 acts through the real 2 x 2N matrix [[Re r, -Im r], [Im r, Re r]]. Every
 tangent coefficient is folded into a Parameter row (e.g. c |h^H w|^2 =
@@ -54,7 +52,6 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
-from .expansion import beam_candidates, best_per_slot, lifted
 
 RATE_BOUNDS = ("log_sinr", "qol")
 
@@ -200,13 +197,6 @@ class VectorBeamformingProblem(Subproblem):
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w
         set_elastic_rate_parameters(p, data)
-
-    def step(self, it, data):
-        """Solve from the best expansion point per slot (expansion.py); on failure return ``it``."""
-        w = rank_one_vector(it.W)
-        start = best_per_slot(it, data, "W", [lifted(c) for c in beam_candidates(it, data, w)])
-        new, stats = super().step(start, data)
-        return (new if stats.ok else it), stats
 
     def beams(self) -> np.ndarray:
         """The solution's beams w (H, K, N)."""

@@ -21,13 +21,12 @@ iterate below it (e.g. m^n = 0, whose tangent 0 >= floor is infeasible) the
 floor's tangent is taken at m^n scaled up to the floor, or at the AN aimed at
 the eavesdropper if m^n = 0: still an inner bound of the true constraint.
 
-Two choices made by the exact Phi, slot by slot, keep the step monotone:
-- before the solve, m^n may be swapped for AN of the same power pointed
-  afresh (expansion.py);
-- after it, AN above the floor is lowered to the floor where that lowers
-  Phi. The floor's tangent is an inner bound that charges for turning the AN:
-  a turn by an angle t needs |m|^2 >= floor / cos^2 t. So the solve often
-  ends above the floor where the SDP, whose Tr M >= floor is exact, sits on it.
+After the solve, AN above the floor is lowered to the floor in every slot
+where that lowers the exact Phi (the slots decouple once q and W are fixed,
+so the step stays monotone). The floor's tangent is an inner bound that
+charges for turning the AN: a turn by an angle t needs |m|^2 >= floor/cos^2 t.
+So the solve often ends above the floor where the SDP, whose Tr M >= floor is
+exact, sits on it.
 
 The variable is real, [Re m; Im m] (2N), as in the vector P5; tangent
 coefficients are folded into real Parameter rows (e.g. invI |h^H m|^2 =
@@ -41,9 +40,9 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
+from ..control.objective import best_per_slot
 from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
 from .beamforming import transmit_budget
-from .expansion import best_per_slot, lifted, noise_candidates
 from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
 TINY_AN = 1e-12  # |m^n|^2 [W] below which m^n counts as zero for the floor's tangent
@@ -157,13 +156,9 @@ class VectorNoiseProblem(Subproblem):
         set_elastic_rate_parameters(p, data)
 
     def step(self, it, data):
-        """Solve from the best expansion point per slot, then lower the AN to its floor where that pays."""
-        m = rank_one_vector(it.M)
-        start = best_per_slot(it, data, "M", [lifted(c) for c in noise_candidates(it, data, m)])
-        new, stats = super().step(start, data)
-        if not stats.ok:
-            return it, stats
-        return lowered_to_floor(new, data), stats
+        """Solve as every subproblem does, then lower the AN to its floor where that pays."""
+        new, stats = super().step(it, data)
+        return (lowered_to_floor(new, data) if stats.ok else new), stats
 
     def noise(self) -> np.ndarray:
         """The solution's AN vectors m (H, N)."""
