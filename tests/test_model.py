@@ -273,3 +273,21 @@ def test_motion_violation_hand_example():
     ok = np.array([[8.0, 0.0, 0.5], [8.0, 3.0, -0.5]])
     np.testing.assert_array_equal(motion_violation(ok, np.array([6.0, 0.0, 0.0]), lim,
                                                    np.array([[0, 0, 600.0], [0, 0, 700.0]])), [0.0, 0.0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), H=st.integers(1, 4), K=st.integers(1, 3), N=st.integers(1, 4))
+def test_rates_matrices_on_a_stack_of_slots_equal_slot_by_slot(seed, H, K, N):
+    """rates_matrices takes leading slot axes (the objective evaluates a whole horizon at once)."""
+    rng = np.random.default_rng(seed)
+    cplx = lambda *s: rng.normal(size=s) + 1j * rng.normal(size=s)  # noqa: E731
+    rows, g = cplx(H, K, N), cplx(H, N)
+    A, B = cplx(H, K, N, 2), cplx(H, N, 2)  # rank-two lifted matrices
+    W = np.einsum("jkar,jkbr->jkab", A, np.conj(A))
+    M = np.einsum("jar,jbr->jab", B, np.conj(B))
+    stacked = rates_matrices(rows, g, W, M, 0.7, 1.3)
+    for j in range(H):
+        single = rates_matrices(rows[j], g[j], W[j], M[j], 0.7, 1.3)
+        for a, b in zip(stacked, single):
+            assert a.shape[-1] == K
+            np.testing.assert_allclose(a[j], b, rtol=1e-12, atol=1e-15)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.power import propulsion_power
-from ..model.rates import rates_matrices, received_power
+from ..model.rates import rates_matrices
 from .case_data import CaseData, Iterate
 
 
@@ -46,22 +46,23 @@ def rank_penalty_terms(X: np.ndarray) -> np.ndarray:
     return np.sum(vals, axis=-1) - vals[..., -1]
 
 
-def evaluate(it: Iterate, data: CaseData) -> Evaluation:
-    """J, the violation and Phi of a horizon iterate, under the exact model."""
+def _slot_terms(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R_k and C_e,k (H, K) at the slot-start positions, and the rate-free part of J per slot (H,)."""
     H = it.v.shape[0]
-    R = np.empty((H, data.K))
-    C = np.empty((H, data.K))
-    for j in range(H):
-        R[j], C[j], _ = rates_matrices(
-            data.user_rows(it.q[j]), data.eve_row(it.q[j]), it.W[j], it.M[j],
-            data.sigma2, data.sigma_e2,
-        )
+    q = it.q[:H]
+    R, C, _ = rates_matrices(data.user_rows(q), data.eve_row(q), it.W, it.M, data.sigma2, data.sigma_e2)
     p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
     common = (
         data.w_distance * distance_term(it.q[1:], data)
         + data.w_flight * propulsion_power(it.v, data.propulsion) / data.hover_power_w
         + data.w_transmit * p_tx / data.p_tx_max_w
     )
+    return R, C, common
+
+
+def evaluate(it: Iterate, data: CaseData) -> Evaluation:
+    """J, the violation and Phi of a horizon iterate, under the exact model."""
+    R, C, common = _slot_terms(it, data)
     objective = float(np.sum(common) - data.w_secrecy * np.sum(np.maximum(0.0, R - C)))
     j_signed = float(np.sum(common) - data.w_secrecy * np.sum(R - C))
     violation = float(np.sum(rate_violation(R, C, data)))
@@ -74,24 +75,9 @@ def penalized_per_slot(it: Iterate, data: CaseData) -> np.ndarray:
     """Phi split into its horizon slots (H,); they sum to ``evaluate(it, data).penalized``.
 
     Slot j's terms depend on q_j, q_{j+1}, v_j, W_j and M_j only, so with the
-    positions fixed (P5, P6) each slot can be compared on its own. All slots
-    are evaluated at once.
+    positions fixed (P5, P6) each slot can be compared on its own.
     """
-    H = it.v.shape[0]
-    q = it.q[:H]
-    rows, eve = data.user_rows(q), data.eve_row(q)  # (H, K, N), (H, N)
-    P = np.real(np.einsum("jki,jrix,jkx->jkr", rows, it.W, np.conj(rows)))  # Tr(H_jk W_jr)
-    signal = np.einsum("jkk->jk", P)
-    interference = P.sum(axis=2) - signal + received_power(rows, it.M[:, None]) + data.sigma2
-    R = np.log2(1.0 + signal / interference)
-    eve_an = received_power(eve, it.M)  # (H,)
-    C = np.log2(1.0 + received_power(eve[:, None], it.W) / (eve_an[:, None] + data.sigma_e2))
-    p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
-    common = (
-        data.w_distance * distance_term(it.q[1:], data)
-        + data.w_flight * propulsion_power(it.v, data.propulsion) / data.hover_power_w
-        + data.w_transmit * p_tx / data.p_tx_max_w
-    )
+    R, C, common = _slot_terms(it, data)
     rank = np.sum(rank_penalty_terms(it.W), axis=-1) + rank_penalty_terms(it.M)
     return (common - data.w_secrecy * np.sum(R - C, axis=-1)
             + data.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1) + data.rank1_penalty * rank)

@@ -16,21 +16,23 @@ def received_power(rows, X) -> np.ndarray:
 
 
 def rates_matrices(user_rows, eve_row, W, M, sigma2: float, sigma_e2: float):
-    """Rates from lifted matrices.
+    """Rates from lifted matrices, for one slot or a stack of slots (leading axes ...).
 
-    user_rows (K, N): h_k^H;  eve_row (N,): g_e^H;  W (K, N, N);  M (N, N).
-    Returns (R_k, C_e,k, R^s_k), each (K,) [bps/Hz].
+    user_rows (..., K, N): h_k^H;  eve_row (..., N): g_e^H;  W (..., K, N, N);  M (..., N, N).
+    Returns (R_k, C_e,k, R^s_k), each (..., K) [bps/Hz].
     """
     user_rows = np.asarray(user_rows)
+    eve_row = np.asarray(eve_row)
     W = np.asarray(W)
-    # P[k, r] = Tr(H_k W_r)
-    P = np.real(np.einsum("ki,rij,kj->kr", user_rows, W, np.conj(user_rows)))
-    an_user = received_power(user_rows, M[None])  # (K,)
-    signal = np.diag(P)
-    interference = P.sum(axis=1) - signal + an_user + sigma2
+    M = np.asarray(M)
+    # P[..., k, r] = Tr(H_k W_r)
+    P = np.real(np.einsum("...ki,...rij,...kj->...kr", user_rows, W, np.conj(user_rows)))
+    an_user = received_power(user_rows, M[..., None, :, :])  # (..., K)
+    signal = np.einsum("...kk->...k", P)
+    interference = P.sum(axis=-1) - signal + an_user + sigma2
     R = np.log2(1.0 + signal / interference)
-    eve_sig = received_power(eve_row[None], W)  # (K,)
-    eve_an = float(received_power(eve_row, M))
+    eve_sig = received_power(eve_row[..., None, :], W)  # (..., K)
+    eve_an = received_power(eve_row, M)[..., None]  # (..., 1)
     C = np.log2(1.0 + eve_sig / (eve_an + sigma_e2))
     return R, C, np.maximum(0.0, R - C)
 
