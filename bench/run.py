@@ -180,7 +180,8 @@ def methods(out: list[str], quick: bool) -> None:
 
 
 def unseen_scenarios(count: int, seed: int = 7) -> list[Scenario]:
-    """Random small scenarios that no test or tuning used: K 2-4, N 4-8, floors, disturbances."""
+    """Random small scenarios (fixed seed), none of them a test's or a figure's: K 2-4, N 4-8,
+    AN floors, disturbances."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(count):
@@ -242,6 +243,10 @@ def unseen(out: list[str], quick: bool) -> None:
         s, v = flown["sdp"], flown["vector"]
         ratio = v["mean_secrecy_bps_hz"] / s["mean_secrecy_bps_hz"]
         same = on_sdp_states(sc)
+        flown_total = s["mean_secrecy_bps_hz"] * s["n_slots"]
+        if abs(same["sdp"] - flown_total) > 1e-6 * max(1.0, flown_total):  # the replay must be that flight
+            raise RuntimeError(f"{sc.name}: the replayed sdp flight ({same['sdp']}) is not the flown one "
+                               f"({flown_total})")
         same_ratio = same["vector"] / same["sdp"]
         ratios.append(ratio)
         same_ratios.append(same_ratio)
