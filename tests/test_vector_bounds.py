@@ -375,7 +375,7 @@ def test_vector_steps_rebuilt_each_solve_match_reused(setup):
         assert phi(b, d) == pytest.approx(phi(a, d), rel=1e-6, abs=1e-9)
 
 
-# ---------------------------------------------------------------- expansion points (expansion.py)
+# ---------------------------------------------------------------- per-slot Phi and the AN floor
 
 
 def test_penalized_per_slot_sums_to_phi(setup):
@@ -422,12 +422,9 @@ def deaf_an_iterate(d):
     return it
 
 
-FLOORED = dataclasses.replace(VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2))
-
-
 def test_an_above_the_floor_is_lowered_when_that_pays():
     """lowered_to_floor: AN with slack power above the floor is scaled down, never below the floor."""
-    d = case_data(FLOORED)
+    d = case_data(VARIANT)  # its AN floor is 0.2 W
     it = deaf_an_iterate(d)
     out = lowered_to_floor(it, d)
     assert np.all(penalized_per_slot(out, d) <= penalized_per_slot(it, d))
@@ -444,7 +441,7 @@ def test_an_above_the_floor_is_lowered_when_that_pays():
 def test_p6_step_ends_on_the_floor_where_its_tangent_stopped_short():
     """From AN at 3x the floor, the floor's tangent keeps |m|^2 >= 0.4^2/0.6 in the solve; the step
     still ends on the floor wherever that lowers Phi, and never raises Phi."""
-    d = case_data(FLOORED)
+    d = case_data(VARIANT)  # its AN floor is 0.2 W
     it = deaf_an_iterate(d)
     p6 = VectorNoiseProblem(d.K, d.N, it.v.shape[0])
     new, stats = p6.step(it, d)
