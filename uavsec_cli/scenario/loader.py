@@ -1,4 +1,4 @@
-"""Load, validate, expand and write scenario files (SPEC §9).
+"""Load, validate, expand and write scenario files.
 
 - :func:`load_scenario` reads a TOML file into a validated :class:`Scenario`.
 - :func:`parse_scenario` does the same for an already parsed TOML mapping.
@@ -77,53 +77,22 @@ SWEEPABLE = (*_FIELD_TYPES, USERS_COUNT)
 # Bookkeeping, not physics: neither swept nor part of a case id.
 _BOOKKEEPING_KEYS = ("name", "figure", "methods", "seeds", "sweep")
 
-# Range of each number: (operator, bound).
-_BOUNDS: dict[str, tuple[str, float]] = {
-    "uav.antennas": (">=", 1),
-    "uav.spacing_wavelengths": (">", 0),
-    "uav.weight_n": (">", 0),
-    "uav.air_density": (">", 0),
-    "uav.rotor_area_m2": (">", 0),
-    "uav.profile_drag": (">=", 0),
-    "limits.slot_s": (">", 0),
-    "limits.v_max_mps": (">", 0),
-    "limits.u_max_mps": (">", 0),
-    "limits.a_max_mps2": (">", 0),
-    "limits.z_min_m": (">=", 0),
-    "limits.p_max_w": (">", 0),
-    "limits.p_tx_max_w": (">", 0),
-    "limits.r_min_bps_hz": (">=", 0),
-    "limits.r_max_bps_hz": (">=", 0),
-    "limits.an_power_min_w": (">=", 0),
-    "channel.alpha_user": (">", 0),
-    "channel.alpha_eve": (">", 0),
-    "weights.distance": (">=", 0),
-    "weights.flight_power": (">=", 0),
-    "weights.secrecy": (">=", 0),
-    "weights.transmit_power": (">=", 0),
-    "mpc.horizon": (">=", 1),
-    "mpc.inner_iterations": (">=", 1),
-    "mpc.goal_tolerance_m": (">", 0),
-    "mpc.max_slots": (">=", 1),
-    "mpc.rank1_penalty": (">=", 0),
-    "mpc.slack_penalty": (">=", 0),
-    "bcd.slots": (">=", 1),
-    "disturbance.std_m": (">=", 0),
-}
 # Decibel keys: the linear value 10^(x/10) must be a finite, nonzero float
 # (it overflows beyond about +3080 dB and vanishes below about -3230 dB).
 DB_LIMIT = 3000.0
-_DB_KEYS = ("channel.g0_db", "channel.noise_dbm", "channel.eve_noise_dbm")
 # Positions and what moves them: squared distances must be finite numbers.
 MAGNITUDE_LIMIT = 1e150
-_MAGNITUDE_KEYS = ("uav.start_m", "uav.goal_m", "uav.initial_velocity_mps", "eavesdropper.position_m",
-                   "disturbance.wind_mps", "disturbance.std_m")
-_CHOICES: dict[str, tuple[str, ...]] = {
-    "weights.distance_form": DISTANCE_FORMS,
-    "disturbance.model": DISTURBANCE_MODELS,
-    "disturbance.forecast": FORECASTS,
-    "solver.method": SOLVER_METHODS,
+# Each key's rule, read from its field's metadata (schema.key).
+_META: dict[str, Mapping[str, object]] = {
+    f"{table}.{f.name}": f.metadata for table, cls in _TABLES.items() for f in dataclasses.fields(cls)
 }
+_BOUNDS: dict[str, tuple[str, float]] = {
+    k: (">", m["gt"]) if m["gt"] is not None else (">=", m["ge"])
+    for k, m in _META.items() if m["gt"] is not None or m["ge"] is not None
+}
+_DB_KEYS = tuple(k for k, m in _META.items() if m["decibel"])
+_MAGNITUDE_KEYS = tuple(k for k, m in _META.items() if m["magnitude"])
+_CHOICES: dict[str, tuple[str, ...]] = {k: m["choices"] for k, m in _META.items() if m["choices"]}
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 

@@ -1,8 +1,15 @@
-"""Scenario schema: frozen dataclasses, one per TOML table (SPEC §9).
+"""Scenario schema: frozen dataclasses, one per TOML table.
+
+Every key is declared with :func:`key`, which keeps beside the field its
+unit, its meaning and its validation rule (range, choices, decibel or
+magnitude limit). The loader validates from this metadata and the key
+reference (``docs/scenarios.md``) is generated from it, so a rule or a
+description has exactly one owner.
 
 Every field has a default. Table I of the paper gives the defaults wherever it
-has a value; the rest are the starting points named in SPEC §9. Units are SI
-unless the key name says otherwise (``*_db``, ``*_dbm``).
+has a value; the others are this project's starting points, explained in
+``docs/decisions.md``. Units are SI unless the key name says otherwise
+(``*_db``, ``*_dbm``).
 
 This module only *describes* the scenario. Loading, validation, sweep
 expansion and TOML output live in :mod:`uavsec_cli.scenario.loader`.
@@ -10,7 +17,8 @@ expansion and TOML output live in :mod:`uavsec_cli.scenario.loader`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field
+from typing import Any
 
 Vec3 = tuple[float, float, float]
 Vec2 = tuple[float, float]
@@ -22,98 +30,156 @@ FORECASTS = ("none", "mean", "exact")
 SOLVER_METHODS = ("sdp", "vector")
 
 
+def key(
+    default: Any = MISSING,
+    *,
+    unit: str = "",
+    doc: str,
+    ge: float | None = None,
+    gt: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    decibel: bool = False,
+    magnitude: bool = False,
+) -> Any:
+    """A scenario key: a dataclass field whose metadata carries its unit, meaning and rule.
+
+    Parameters
+    ----------
+    default
+        The value when the file does not give one.
+    unit
+        The unit as written in the docs ("m", "m/s", "W", "bps/Hz", "" for none).
+    doc
+        One sentence: what the key means (the paper's symbol and equation where it has one).
+    ge, gt
+        The value must be >= ``ge`` or > ``gt``.
+    choices
+        The allowed strings.
+    decibel
+        A decibel value whose linear form must be a finite, nonzero float.
+    magnitude
+        A coordinate (or what moves one): its components must be small
+        enough that their squares are finite.
+    """
+    meta = {"unit": unit, "doc": doc, "ge": ge, "gt": gt, "choices": choices,
+            "decibel": decibel, "magnitude": magnitude}
+    return field(default=default, metadata=meta)
+
+
 @dataclass(frozen=True)
 class UAV:
-    """The aircraft and its antenna array (SPEC §2–4)."""
+    """The aircraft and its antenna array (eq. 1-11)."""
 
-    start_m: Vec3 = (0.0, 0.0, 700.0)  # q_A [m]
-    goal_m: Vec3 = (3000.0, 0.0, 700.0)  # q_B [m]
-    antennas: int = 4  # N, ULA elements
-    spacing_wavelengths: float = 0.5  # element spacing [wavelengths]
-    array_axis: Vec3 = (1.0, 0.0, 0.0)  # unit vector along the array
-    initial_velocity_mps: Vec3 = (0.0, 0.0, 0.0)  # v(-1) [m/s]
-    weight_n: float = 39.2  # W [N]  (Table I "39.2 kg", read as newtons, SPEC §3)
-    air_density: float = 1.225  # rho [kg/m^3], Table I
-    rotor_area_m2: float = 1.0  # S [m^2], Table I
-    profile_drag: float = 0.08  # zeta, Table I
+    start_m: Vec3 = key((0.0, 0.0, 700.0), unit="m", magnitude=True,
+                        doc="start point q_A (x, y, z); z must lie in the altitude band")
+    goal_m: Vec3 = key((3000.0, 0.0, 700.0), unit="m", magnitude=True,
+                       doc="goal point q_B (x, y, z); z must lie in the altitude band")
+    antennas: int = key(4, ge=1, doc="N, elements of the uniform linear array")
+    spacing_wavelengths: float = key(0.5, unit="wavelengths", gt=0, doc="element spacing of the array")
+    array_axis: Vec3 = key((1.0, 0.0, 0.0), doc="direction of the array axis (normalised to unit length)")
+    initial_velocity_mps: Vec3 = key((0.0, 0.0, 0.0), unit="m/s", magnitude=True,
+                                     doc="v(-1), the velocity before the first slot (acceleration limit)")
+    weight_n: float = key(39.2, unit="N", gt=0,
+                          doc="W, the aircraft's weight (Table I prints 39.2 kg; read as newtons)")
+    air_density: float = key(1.225, unit="kg/m^3", gt=0, doc="rho, air density (Table I)")
+    rotor_area_m2: float = key(1.0, unit="m^2", gt=0, doc="S, rotor disc area (Table I)")
+    profile_drag: float = key(0.08, ge=0, doc="zeta, profile drag coefficient (Table I)")
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Motion, power and rate limits (eq. 19b–19h, SPEC §2, §6)."""
+    """Motion, power and rate limits (eq. 19b-19h)."""
 
-    slot_s: float = 10.0  # t_c [s], Table I
-    v_max_mps: float = 120.0  # V_max [m/s], Table I
-    u_max_mps: float = 30.0  # U_max [m/s], Table I
-    a_max_mps2: float = 8.0  # a_max [m/s^2], Table I
-    z_min_m: float = 500.0  # Z_min [m], Table I
-    z_max_m: float = 900.0  # Z_max [m], Table I
-    p_max_w: float = 3000.0  # P_max, flight + transmit [W]
-    p_tx_max_w: float = 5.0  # transmit budget, beams + AN [W]
-    r_min_bps_hz: float = 0.5  # R_min, per user
-    r_max_bps_hz: float = 1.0  # R_max, eavesdropper rate per beam
-    an_power_min_w: float = 0.0  # AN intensity floor, Tr M >= this [W]
+    slot_s: float = key(10.0, unit="s", gt=0, doc="t_c, slot length (Table I)")
+    v_max_mps: float = key(120.0, unit="m/s", gt=0, doc="V_max, horizontal speed limit (Table I)")
+    u_max_mps: float = key(30.0, unit="m/s", gt=0, doc="U_max, vertical speed limit |v_z| (Table I, eq. 19c)")
+    a_max_mps2: float = key(8.0, unit="m/s^2", gt=0, doc="a_max, acceleration limit between slots (Table I)")
+    z_min_m: float = key(500.0, unit="m", ge=0, doc="Z_min, lowest altitude (Table I)")
+    z_max_m: float = key(900.0, unit="m", doc="Z_max, highest altitude (Table I)")
+    p_max_w: float = key(3000.0, unit="W", gt=0, doc="P_max, flight plus transmit power per slot (eq. 19h)")
+    p_tx_max_w: float = key(5.0, unit="W", gt=0, doc="transmit budget, beams plus AN, per slot")
+    r_min_bps_hz: float = key(0.5, unit="bps/Hz", ge=0, doc="R_min, least rate of every user (eq. 19f)")
+    r_max_bps_hz: float = key(1.0, unit="bps/Hz", ge=0,
+                              doc="R_max, most the eavesdropper may get of each user's beam (eq. 19g)")
+    an_power_min_w: float = key(0.0, unit="W", ge=0, doc="floor on the AN intensity, Tr M >= this")
 
 
 @dataclass(frozen=True)
 class Channel:
-    """Large-scale channel model (eq. 8–11, SPEC §4)."""
+    """Large-scale line-of-sight channel (eq. 8-11)."""
 
-    g0_db: float = -60.0  # reference gain at 1 m [dB]
-    alpha_user: float = 2.3  # alpha_1, Table I
-    alpha_eve: float = 2.5  # alpha_2, Table I
-    noise_dbm: float = -110.0  # user noise power [dBm]
-    eve_noise_dbm: float = -110.0  # eavesdropper noise power [dBm]
+    g0_db: float = key(-60.0, unit="dB", decibel=True, doc="beta_0, channel gain at 1 m")
+    alpha_user: float = key(2.3, gt=0, doc="alpha_1, path-loss exponent to the users (Table I)")
+    alpha_eve: float = key(2.5, gt=0, doc="alpha_2, path-loss exponent to the eavesdropper (Table I)")
+    noise_dbm: float = key(-110.0, unit="dBm", decibel=True, doc="sigma^2, noise power at each user")
+    eve_noise_dbm: float = key(-110.0, unit="dBm", decibel=True, doc="sigma_e^2, noise power at the eavesdropper")
 
 
 @dataclass(frozen=True)
 class User:
-    position_m: Vec2  # ground position (x, y) [m], z = 0
+    """One ground user, a ``[[users]]`` table."""
+
+    position_m: Vec2 = key(unit="m", magnitude=True, doc="ground position (x, y); z = 0")
 
 
 @dataclass(frozen=True)
 class Eavesdropper:
-    position_m: Vec2 = (1500.0, 250.0)  # ground position (x, y) [m]
+    """The eavesdropper, the ``[eavesdropper]`` table."""
+
+    position_m: Vec2 = key((1500.0, 250.0), unit="m", magnitude=True, doc="ground position (x, y); z = 0")
 
 
 @dataclass(frozen=True)
 class Weights:
-    """Objective weights of J (SPEC §6); the terms are normalised."""
+    """Weights of the objective J (eq. 19); every term is normalised."""
 
-    distance: float = 5.0  # varpi_1
-    flight_power: float = 0.1  # varpi_2
-    secrecy: float = 0.01  # varpi_3
-    transmit_power: float = 0.05  # varpi_4 (extension; 0 is the paper)
-    distance_form: str = "linear"  # "linear" | "squared" (eq. 19)
+    distance: float = key(5.0, ge=0, doc="varpi_1, weight of the distance to the goal")
+    flight_power: float = key(0.1, ge=0, doc="varpi_2, weight of the propulsion power (per hover power)")
+    secrecy: float = key(0.01, ge=0, doc="varpi_3, weight of the sum secrecy rate")
+    transmit_power: float = key(0.05, ge=0, doc="varpi_4, weight of the transmit power (0 is the paper)")
+    distance_form: str = key("linear", choices=DISTANCE_FORMS,
+                             doc='distance term: "linear" |q - q_B| or "squared" |q - q_B|^2 (the paper)')
 
 
 @dataclass(frozen=True)
 class MPC:
-    horizon: int = 5  # N_p
-    inner_iterations: int = 3  # tau
-    goal_tolerance_m: float = 50.0  # eps of Algorithm 1 [m]
-    max_slots: int = 80
-    rank1_penalty: float = 0.01  # delta, eq. 53-55
-    slack_penalty: float = 10.0  # elastic rate constraints (SPEC §6)
+    """The receding horizon and the alternating optimisation (Algorithm 1)."""
+
+    horizon: int = key(5, ge=1, doc="N_p, the horizon has N_p + 1 slots")
+    inner_iterations: int = key(3, ge=1, doc="tau, rounds of P4 -> P5.2 -> P6.1 per slot")
+    goal_tolerance_m: float = key(50.0, unit="m", gt=0, doc="eps, the flight ends once within this of q_B")
+    max_slots: int = key(80, ge=1, doc="the flight stops after this many slots, arrived or not")
+    rank1_penalty: float = key(0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 53-55)")
+    slack_penalty: float = key(10.0, ge=0,
+                               doc="price per bps/Hz of violating a rate constraint (elastic constraints)")
 
 
 @dataclass(frozen=True)
 class BCD:
-    slots: int = 40  # length of the one-shot BCD plan
+    """The one-shot BCD benchmark."""
+
+    slots: int = key(40, ge=1, doc="length of the BCD plan, in slots")
 
 
 @dataclass(frozen=True)
 class Solver:
-    reuse: bool = True  # compile once (DPP) and re-solve; False rebuilds each solve
-    method: str = "sdp"  # "sdp" (paper P5.2/P6.1) | "vector"
+    """How the convex subproblems are solved."""
+
+    reuse: bool = key(True, doc="compile each problem once and re-solve it; false rebuilds every solve")
+    method: str = key("sdp", choices=SOLVER_METHODS,
+                      doc='P5/P6 as the paper\'s SDPs ("sdp") or over the vectors directly ("vector")')
 
 
 @dataclass(frozen=True)
 class Disturbance:
-    model: str = "none"  # "none" | "gaussian" | "wind"
-    std_m: float = 0.0  # per-axis std of d(i) [m]
-    wind_mps: Vec3 = (0.0, 0.0, 0.0)  # mean drift velocity [m/s] (model "wind")
-    forecast: str = "none"  # offline_mpc's forecast: "none" | "mean" | "exact"
+    """The disturbance d(i) added to every slot's motion (eq. 1)."""
+
+    model: str = key("none", choices=DISTURBANCE_MODELS,
+                     doc='"none", "gaussian" (zero mean) or "wind" (a drift plus gaussian noise)')
+    std_m: float = key(0.0, unit="m", ge=0, magnitude=True, doc="per-axis standard deviation of d(i)")
+    wind_mps: Vec3 = key((0.0, 0.0, 0.0), unit="m/s", magnitude=True, doc='mean drift velocity (model "wind")')
+    forecast: str = key("none", choices=FORECASTS,
+                        doc='what offline MPC knows of the disturbance: "none", its "mean", or the "exact" draws')
 
 
 DEFAULT_USERS: tuple[User, ...] = (
@@ -128,21 +194,23 @@ DEFAULT_USERS: tuple[User, ...] = (
 class Scenario:
     """A fully resolved scenario: one sweep point, all methods and seeds."""
 
-    name: str = "scenario"
-    figure: str | None = None
-    methods: tuple[str, ...] = ("online_mpc",)
-    seeds: tuple[int, ...] = (0,)
+    name: str = key("scenario", doc="names the results folder, results/<name>/")
+    figure: str | None = key(None, doc="which of the paper's figures `uavsec plot` draws from these results")
+    methods: tuple[str, ...] = key(("online_mpc",), choices=METHODS,
+                                   doc="the methods to run, each its own case")
+    seeds: tuple[int, ...] = key((0,), doc="one case per seed; a seed draws the disturbance")
     uav: UAV = field(default_factory=UAV)
     limits: Limits = field(default_factory=Limits)
     channel: Channel = field(default_factory=Channel)
-    users: tuple[User, ...] = DEFAULT_USERS
+    users: tuple[User, ...] = key(DEFAULT_USERS, doc="the ground users, one [[users]] table each")
     eavesdropper: Eavesdropper = field(default_factory=Eavesdropper)
     weights: Weights = field(default_factory=Weights)
     mpc: MPC = field(default_factory=MPC)
     bcd: BCD = field(default_factory=BCD)
     solver: Solver = field(default_factory=Solver)
     disturbance: Disturbance = field(default_factory=Disturbance)
-    sweep: tuple[tuple[str, tuple], ...] = ()  # (("mpc.horizon", (1, 3, 5)), ...)
+    sweep: tuple[tuple[str, tuple], ...] = key(
+        (), doc='"table.key" = [values, ...]: every combination of the listed values is a sweep point')
 
 
 @dataclass(frozen=True)
