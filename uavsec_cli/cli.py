@@ -1,4 +1,4 @@
-"""The ``uavsec`` command line (SPEC §12).
+"""The ``uavsec`` command line: validate, keys, run, show, plot.
 
 Thin by design: each command parses its arguments, calls one library
 function and prints. To add a command, write one ``@app.command()`` function;
@@ -12,9 +12,11 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from importlib import metadata
 from typing import Annotated, NoReturn
 
 import typer
+import typer.core
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
@@ -22,20 +24,59 @@ from rich.text import Text
 from .errors import UavsecError
 from .scenario import Case, Scenario, expand_cases, load_scenario, scenario_to_toml
 
-EXIT_BAD_INPUT = 2  # SPEC §12: bad input, a clear message and nothing written
+EXIT_BAD_INPUT = 2  # bad input: one line on stderr, nothing written (README, "Bad input")
+
+
+def _flags_shown_as_flags() -> None:
+    """Show no value placeholder after a flag (``--force``, ``--help``) in the help.
+
+    typer's rich help prints the type of every option, flags included, as if
+    ``--force`` took a ``<bool>`` value; a flag takes none, so its type column
+    is left empty. Options that take a value are unchanged.
+    """
+    option = getattr(typer.core, "TyperOption", None)
+    original = getattr(option, "display_type_rich", None)
+    if original is None or getattr(original, "flags_shown_as_flags", False):
+        return
+
+    def display_type_rich(self, ctx):
+        return None if getattr(self, "is_flag", False) else original(self, ctx)
+
+    display_type_rich.flags_shown_as_flags = True
+    option.display_type_rich = display_type_rich
+
+
+_flags_shown_as_flags()
 
 app = typer.Typer(
     name="uavsec",
     help="MPC-enabled UAV trajectory and secure beamforming/AN design.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion / --show-completion for bash, zsh, fish, PowerShell
 )
 
 
+def version() -> str:
+    """The installed uavsec version ("unknown" when run from a tree that is not installed)."""
+    try:
+        return metadata.version("uavsec")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"uavsec {version()}")
+        raise typer.Exit()
+
+
 @app.callback()
-def main() -> None:
+def main(
+    show_version: Annotated[bool, typer.Option(
+        "--version", is_eager=True, callback=_print_version,
+        help="Print the uavsec version and exit.")] = False,
+) -> None:
     """MPC-enabled UAV trajectory and secure beamforming/AN design."""
-    # A callback keeps `uavsec` a group of commands even while it has one.
 
 
 # --------------------------------------------------------------------------
@@ -102,15 +143,27 @@ def validate(
         Path,
         typer.Argument(metavar="SCENARIO.toml", help="The scenario file to check.", show_default=False),
     ],
+    explain: Annotated[bool, typer.Option(
+        "--explain", help="Comment every key with its unit and meaning (docs/scenarios.md).")] = False,
 ) -> None:
     """Check a scenario file; print its resolved form and its cases."""
     resolved = load_or_exit(scenario)
     cases = expand_cases(resolved)
-    typer.echo(scenario_to_toml(resolved), nl=False)
+    text = scenario_to_toml(resolved)
+    if explain:
+        from .cli_keys import explain_toml
+
+        text = explain_toml(text)
+    typer.echo(text, nl=False)
     console = stdout_console()
     console.print(cases_table(cases, title="cases"))
     console.print(f"{len(cases)} case{'s' if len(cases) != 1 else ''}", markup=False)
 
+
+# `keys` lives in cli_keys (the key reference, generated from the schema).
+from . import cli_keys  # noqa: E402
+
+app.command("keys")(cli_keys.keys)
 
 # `run` and `show` live in cli_run (sweep, store, summary); registered here.
 from . import cli_run  # noqa: E402  (cli_run imports this module lazily, inside its commands)
@@ -118,7 +171,7 @@ from . import cli_run  # noqa: E402  (cli_run imports this module lazily, inside
 app.command("run")(cli_run.run)
 app.command("show")(cli_run.show)
 
-# `plot` lives in cli_plot (the paper's figures from stored results).
+# `plot` lives in cli_plot (the paper's figures and the standard report, from stored results).
 from . import cli_plot  # noqa: E402
 
 app.command("plot")(cli_plot.plot)

@@ -1,4 +1,4 @@
-"""The ``uavsec run`` and ``uavsec show`` commands (SPEC §12).
+"""The ``uavsec run`` and ``uavsec show`` commands.
 
 :mod:`uavsec_cli.cli` registers :func:`run` and :func:`show` on its ``app``.
 Exit codes: 0 success, 2 bad input (one line on stderr, nothing written),
@@ -199,15 +199,20 @@ def _solver_overrides(scenario, rebuild: bool, method: str | None):
     return dataclasses.replace(scenario, solver=solver)
 
 
-def _prepare(scenario_path: Path, out: Path, rebuild: bool = False, method: str | None = None):
-    """Load, validate and expand the scenario; exit 2 on bad input. Writes nothing."""
+def _prepare(scenario_path: Path, out: Path, rebuild: bool = False, method: str | None = None,
+             sets: Sequence[str] = ()):
+    """Load, validate and expand the scenario, ``--set`` applied; exit 2 on bad input. Writes nothing."""
     from uavsec_cli import cli
+    from uavsec_cli.cli_set import apply_overrides, overrides_comment
     from uavsec_cli.scenario.loader import expand_cases, scenario_to_toml
 
-    scenario = _solver_overrides(cli.load_or_exit(scenario_path), rebuild, method)
+    scenario = cli.load_or_exit(scenario_path)
+    with cli.exit_on_bad_input():
+        scenario = apply_overrides(scenario, sets, str(scenario_path))
+    scenario = _solver_overrides(scenario, rebuild, method)
     with cli.exit_on_bad_input():
         cases = expand_cases(scenario)
-        text = scenario_to_toml(scenario)
+        text = overrides_comment(sets) + scenario_to_toml(scenario)
     _check_out_dir(out)
     return scenario, cases, text
 
@@ -235,6 +240,10 @@ def run(
                                                help="Beam/AN solver: the paper's SDPs, or the "
                                                "rank-one vector SCA (solver.method).",
                                                show_default=False)] = None,
+    sets: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", show_default=False,
+        help="Override one scenario key, e.g. --set mpc.horizon=3 or --set sweep.mpc.horizon=[1,3] "
+             "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`).")] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
@@ -245,7 +254,7 @@ def run(
 
             pool.prestart()  # workers' imports overlap with this process's own
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
-        _run(scenario, out, workers, force, executor, scheduler, rebuild, method)
+        _run(scenario, out, workers, force, executor, scheduler, rebuild, method, tuple(sets or ()))
 
 
 def _check_executor(executor: str, scheduler: str | None) -> None:
@@ -264,14 +273,15 @@ def _check_executor(executor: str, scheduler: str | None) -> None:
 
 
 def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "local",
-         scheduler: str | None = None, rebuild: bool = False, method: str | None = None) -> None:
+         scheduler: str | None = None, rebuild: bool = False, method: str | None = None,
+         sets: Sequence[str] = ()) -> None:
     """The body of :func:`run`."""
     from uavsec_cli import cli, store
     from uavsec_cli.runner import run_sweep
 
     prepared = None
     try:
-        scenario_obj, cases, text = prepared = _prepare(scenario, out, rebuild, method)
+        scenario_obj, cases, text = prepared = _prepare(scenario, out, rebuild, method, sets)
         case_fn = _case_fn_or_exit()
         root = store.results_dir(out, scenario_obj.name)
         with cli.exit_on_bad_input():  # the folder is in use by another run
@@ -323,22 +333,37 @@ def _plain(value):
     return value.item() if hasattr(value, "item") and getattr(value, "ndim", 1) == 0 else value
 
 
+SHOW_FORMATS = ("table", "csv", "json")
+
+
 def show(
     results_dir: Annotated[Path, typer.Argument(metavar="RESULTS_DIR", show_default=False,
                                                 help="A results folder, OUT/<scenario name>.")],
+    fmt: Annotated[str, typer.Option("--format", metavar="table|csv|json",
+                                     help="table: readable; csv or json: the cases table for "
+                                          "other programs (columns as in docs/results.md).")] = "table",
 ) -> None:
     """Print the stored cases table of a results folder."""
     from uavsec_cli import cli, store
 
+    if fmt not in SHOW_FORMATS:
+        cli.fail_bad_input(f"--format: must be one of {', '.join(SHOW_FORMATS)}, got {fmt!r}")
     if not results_dir.exists():
         cli.fail_bad_input(f"{results_dir}: no such folder")
     if not store.is_results_dir(results_dir):
         cli.fail_bad_input(f"{results_dir}: not a uavsec results folder (no cases/ or manifest.json)")
     manifest = store.read_manifest(results_dir) or {}
     frame = _in_run_order(store.read_table(results_dir, "cases"), manifest)
-    print_table(_cases_table(frame, title=str(results_dir)))
     line = status_counts(list(frame["status"]))
     expected = manifest.get("n_cases")
     if expected is not None and expected != len(frame):
         line += f" (of {expected} in the scenario; run it again to complete)"
-    cli.stdout_console().print(line, markup=False, soft_wrap=True)
+    if fmt == "csv":
+        typer.echo(frame.to_csv(index=False), nl=False)
+    elif fmt == "json":
+        typer.echo(frame.to_json(orient="records", indent=2, double_precision=15))
+    else:
+        print_table(_cases_table(frame, title=str(results_dir)))
+        cli.stdout_console().print(line, markup=False, soft_wrap=True)
+        return
+    typer.echo(line, err=True)  # csv and json keep stdout for the data

@@ -96,11 +96,11 @@ class Limits:
     a_max_mps2: float = key(8.0, unit="m/s^2", gt=0, doc="a_max, acceleration limit between slots (Table I)")
     z_min_m: float = key(500.0, unit="m", ge=0, doc="Z_min, lowest altitude (Table I)")
     z_max_m: float = key(900.0, unit="m", doc="Z_max, highest altitude (Table I)")
-    p_max_w: float = key(3000.0, unit="W", gt=0, doc="P_max, flight plus transmit power per slot (eq. 19h)")
+    p_max_w: float = key(3000.0, unit="W", gt=0, doc="P_max, flight plus transmit power per slot (eq. 19f)")
     p_tx_max_w: float = key(5.0, unit="W", gt=0, doc="transmit budget, beams plus AN, per slot")
-    r_min_bps_hz: float = key(0.5, unit="bps/Hz", ge=0, doc="R_min, least rate of every user (eq. 19f)")
+    r_min_bps_hz: float = key(0.5, unit="bps/Hz", ge=0, doc="R_min, least rate of every user (eq. 19g)")
     r_max_bps_hz: float = key(1.0, unit="bps/Hz", ge=0,
-                              doc="R_max, most the eavesdropper may get of each user's beam (eq. 19g)")
+                              doc="R_max, most the eavesdropper may get of each user's beam (eq. 19h)")
     an_power_min_w: float = key(0.0, unit="W", ge=0, doc="floor on the AN intensity, Tr M >= this")
 
 
@@ -124,7 +124,7 @@ class User:
 
 @dataclass(frozen=True)
 class Eavesdropper:
-    """The eavesdropper, the ``[eavesdropper]`` table."""
+    """The eavesdropper, on the ground."""
 
     position_m: Vec2 = key((1500.0, 250.0), unit="m", magnitude=True, doc="ground position (x, y); z = 0")
 
@@ -149,7 +149,7 @@ class MPC:
     inner_iterations: int = key(3, ge=1, doc="tau, rounds of P4 -> P5.2 -> P6.1 per slot")
     goal_tolerance_m: float = key(50.0, unit="m", gt=0, doc="eps, the flight ends once within this of q_B")
     max_slots: int = key(80, ge=1, doc="the flight stops after this many slots, arrived or not")
-    rank1_penalty: float = key(0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 53-55)")
+    rank1_penalty: float = key(0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 54-56, 69)")
     slack_penalty: float = key(10.0, ge=0,
                                doc="price per bps/Hz of violating a rate constraint (elastic constraints)")
 
@@ -172,7 +172,7 @@ class Solver:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """The disturbance d(i) added to every slot's motion (eq. 1)."""
+    """The disturbance d(i) added to every slot's motion, q(i+1) = q(i) + v(i) t_c + d(i) (eq. 2)."""
 
     model: str = key("none", choices=DISTURBANCE_MODELS,
                      doc='"none", "gaussian" (zero mean) or "wind" (a drift plus gaussian noise)')

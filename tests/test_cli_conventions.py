@@ -1,0 +1,210 @@
+"""CLI conventions through CliRunner: --version, completion, flags in the help,
+`show --format`, `run --set`, `validate --explain`."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import tomllib
+from importlib import metadata
+
+import pytest
+import runner_doubles as doubles
+from typer.main import get_command
+from typer.testing import CliRunner
+
+from uavsec_cli import cli_run, store
+from uavsec_cli.cli import app
+from uavsec_cli.cli_set import apply_overrides, parse_value
+from uavsec_cli.errors import UsageError
+from uavsec_cli.records import CASES_COLUMNS
+from uavsec_cli.scenario import expand_cases, load_scenario
+
+cli = CliRunner()
+
+SCENARIO = """
+name = "small"
+methods = ["online_mpc"]
+seeds = [0, 1]
+
+[mpc]
+horizon = 2
+
+[sweep]
+"limits.r_max_bps_hz" = [0.5, 1.0]
+"""
+
+
+def invoke(*args):
+    return cli.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture
+def scenario_file(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(SCENARIO)
+    return path
+
+
+@pytest.fixture
+def fake_controller(monkeypatch):
+    monkeypatch.setattr(cli_run, "load_case_fn", lambda: doubles.fake_case)
+
+
+# --------------------------------------------------------------------------- version, completion, help
+
+
+def test_version_prints_the_installed_version():
+    result = invoke("--version")
+    assert result.exit_code == 0
+    assert result.stdout == f"uavsec {metadata.version('uavsec')}\n"
+
+
+def test_shell_completion_is_offered():
+    result = invoke("--help")
+    assert result.exit_code == 0
+    assert "--install-completion" in result.stdout and "--show-completion" in result.stdout
+
+
+def _command_names():
+    return ["", *get_command(app).commands]
+
+
+@pytest.mark.parametrize("command", _command_names())
+def test_help_shows_flags_as_flags(command):
+    result = invoke(*([command] if command else []), "--help")
+    assert result.exit_code == 0, result.output
+    assert "<bool>" not in result.stdout and "BOOLEAN" not in result.stdout
+    assert "--help" in result.stdout
+
+
+def test_help_still_shows_what_a_valued_option_takes():
+    result = invoke("run", "--help")
+    assert "KEY=VALUE" in result.stdout and "local|dask" in result.stdout
+
+
+# --------------------------------------------------------------------------- show --format
+
+
+@pytest.fixture
+def stored(tmp_path, scenario_file, fake_controller):
+    out = tmp_path / "results"
+    assert invoke("run", scenario_file, "--out", out, "--workers", 1).exit_code == 0
+    return out / "small"
+
+
+def test_show_json_is_every_stored_case_with_every_column(stored, scenario_file):
+    result = invoke("show", stored, "--format", "json")
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    ids = [c.case_id for c in expand_cases(load_scenario(scenario_file))]
+    assert [r["case_id"] for r in rows] == ids  # in run order
+    assert set(rows[0]) == {*CASES_COLUMNS, "limits.r_max_bps_hz"}
+    frame = store.read_table(stored, "cases").set_index("case_id")
+    for r in rows:
+        assert r["n_slots"] == frame.loc[r["case_id"], "n_slots"]
+    assert "4 cases: 4 ok" in result.stderr
+
+
+def test_show_csv_reads_back(stored):
+    result = invoke("show", stored, "--format", "csv")
+    assert result.exit_code == 0, result.output
+    rows = list(csv.DictReader(io.StringIO(result.stdout)))
+    assert len(rows) == 4 and "mean_secrecy_bps_hz" in rows[0]
+
+
+def test_show_rejects_an_unknown_format(stored):
+    result = invoke("show", stored, "--format", "xml")
+    assert result.exit_code == 2 and "--format" in result.stderr
+
+
+# --------------------------------------------------------------------------- run --set
+
+
+def test_set_overrides_keys_and_is_recorded(tmp_path, scenario_file, fake_controller):
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out, "--workers", 1,
+                    "--set", "mpc.horizon=4", "--set", "disturbance.model=gaussian",
+                    "--set", "disturbance.std_m=2.5", "--set", "seeds=[3]")
+    assert result.exit_code == 0, result.output
+    text = (out / "small" / "scenario.toml").read_text()
+    assert "--set mpc.horizon=4" in text  # the header comment names the overrides
+    stored = tomllib.loads(text)
+    assert stored["mpc"]["horizon"] == 4
+    assert stored["disturbance"]["model"] == "gaussian" and stored["disturbance"]["std_m"] == 2.5
+    assert stored["seeds"] == [3]
+    assert len(store.completed_case_ids(out / "small")) == 2  # 2 sweep points x 1 seed
+    # The stored scenario loads back to what was run.
+    resolved = load_scenario(out / "small" / "scenario.toml")
+    assert resolved.mpc.horizon == 4 and resolved.seeds == (3,)
+
+
+def test_set_can_replace_a_sweep_axis(tmp_path, scenario_file, fake_controller):
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out, "--workers", 1,
+                    "--set", "sweep.limits.r_max_bps_hz=[0.25]")
+    assert result.exit_code == 0, result.output
+    assert tomllib.loads((out / "small" / "scenario.toml").read_text())["sweep"] == {
+        "limits.r_max_bps_hz": [0.25]}
+    assert len(store.completed_case_ids(out / "small")) == 2
+
+
+@pytest.mark.parametrize("assignment, named", [
+    ("mpc.horizn=3", "mpc.horizn"),
+    ("nosuchtable.key=1", "nosuchtable.key"),
+    ("sweep.mpc.horizn=[1, 2]", "mpc.horizn"),
+])
+def test_set_with_an_unknown_key_exits_2_naming_it(tmp_path, scenario_file, fake_controller, assignment, named):
+    out = tmp_path / "results"
+    result = invoke("run", scenario_file, "--out", out, "--set", assignment)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+    assert named in result.stderr and "unknown key" in result.stderr
+    assert not out.exists()
+
+
+def test_set_with_a_bad_value_exits_2_naming_file_key_and_override(tmp_path, scenario_file, fake_controller):
+    result = invoke("run", scenario_file, "--out", tmp_path / "r", "--set", "mpc.horizon=0")
+    assert result.exit_code == 2
+    assert str(scenario_file) in result.stderr and "--set mpc.horizon=0" in result.stderr
+    assert "mpc.horizon: must be >= 1" in result.stderr
+
+
+def test_set_on_a_swept_key_says_how_to_set_the_sweep(tmp_path, scenario_file, fake_controller):
+    result = invoke("run", scenario_file, "--out", tmp_path / "r", "--set", "limits.r_max_bps_hz=2")
+    assert result.exit_code == 2 and "sweep.limits.r_max_bps_hz" in result.stderr
+
+
+def test_set_without_equals_is_bad_input(tmp_path, scenario_file, fake_controller):
+    result = invoke("run", scenario_file, "--out", tmp_path / "r", "--set", "mpc.horizon")
+    assert result.exit_code == 2 and "KEY=VALUE" in result.stderr
+
+
+def test_set_users_count_keeps_the_first_users(scenario_file):
+    scenario = load_scenario(scenario_file)
+    fewer = apply_overrides(scenario, ["users.count=2"], "s.toml")
+    assert fewer.users == scenario.users[:2]
+    with pytest.raises(UsageError, match="between 1 and 4"):
+        apply_overrides(scenario, ["users.count=9"], "s.toml")
+
+
+def test_values_are_toml_or_bare_strings():
+    assert parse_value("3") == 3 and parse_value("2.5") == 2.5 and parse_value("true") is True
+    assert parse_value("[1, 2]") == [1, 2] and parse_value('"x y"') == "x y"
+    assert parse_value("wind") == "wind"
+
+
+# --------------------------------------------------------------------------- validate --explain
+
+
+def test_validate_explain_comments_every_key(scenario_file):
+    result = invoke("validate", scenario_file, "--explain")
+    assert result.exit_code == 0, result.output
+    assert "horizon = 2  # N_p, the horizon has N_p + 1 slots" in result.stdout
+    assert "slot_s = 10.0  # [s] t_c, slot length (Table I)" in result.stdout
+    assert "r_max_bps_hz = 1.0  # swept (see [sweep]); [bps/Hz]" in result.stdout
+    text = result.stdout[: result.stdout.index("\n\n[sweep]")]
+    pairs = [line for line in text.splitlines() if " = " in line]
+    assert len(pairs) > 40 and all("  # " in line for line in pairs)
+    assert tomllib.loads(text)["mpc"]["horizon"] == 2  # still TOML

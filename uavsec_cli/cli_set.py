@@ -1,0 +1,118 @@
+"""``uavsec run --set key=value``: vary a scenario from the command line.
+
+Each ``--set`` replaces one key of the loaded scenario before it is validated
+again as a whole, so an override obeys exactly the rules of the file (range,
+choices, the checks across keys). What can be set:
+
+- ``table.key=value``, e.g. ``mpc.horizon=3``, ``disturbance.model=wind``,
+  ``eavesdropper.position_m=[900, 100]``;
+- a top-level key: ``name``, ``figure``, ``methods``, ``seeds``;
+- ``users.count=K``: keep the first K users;
+- ``sweep.table.key=[v1, v2]``: add or replace one axis of the sweep.
+
+The value is read as a TOML value (``3``, ``2.5``, ``true``, ``[1, 2]``,
+``"text"``); anything that is not one is taken as a string, so
+``disturbance.model=wind`` needs no quotes. A key that the scenario sweeps
+cannot be set directly (the sweep would override it): set ``sweep.<key>``.
+
+The result is the resolved scenario that ``uavsec run`` stores in
+``scenario.toml``, which therefore records every override.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from collections.abc import Sequence
+
+from .errors import UsageError
+from .scenario import Scenario, parse_scenario, scenario_to_dict
+from .scenario.loader import SWEEPABLE, USERS_COUNT
+
+TOP_LEVEL = ("name", "figure", "methods", "seeds")
+SETTABLE = (*TOP_LEVEL, *SWEEPABLE)
+
+
+def parse_assignment(text: str) -> tuple[str, object]:
+    """``"mpc.horizon=3"`` -> ``("mpc.horizon", 3)``; UsageError without ``=`` or key."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise UsageError(f"--set {text}: expected KEY=VALUE, e.g. --set mpc.horizon=3")
+    return key, parse_value(raw.strip())
+
+
+def parse_value(raw: str) -> object:
+    """A TOML value, or the text itself when it is not one (a bare string)."""
+    try:
+        return tomllib.loads(f"value = {raw}")["value"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
+def _unknown(key: str, known: Sequence[str], written: str) -> UsageError:
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f', did you mean "{close[0]}"?' if close else " (see `uavsec keys` for every key)"
+    return UsageError(f"--set {written}: unknown key{hint}", key=key)
+
+
+def check_key(key: str, written: str) -> None:
+    """Raise UsageError naming ``key`` unless it can be set."""
+    if key.startswith("sweep."):
+        inner = key[len("sweep."):]
+        if inner not in SWEEPABLE:
+            raise _unknown(inner, SWEEPABLE, written)
+        return
+    if key not in SETTABLE:
+        raise _unknown(key, SETTABLE, written)
+
+
+def apply_overrides(scenario: Scenario, assignments: Sequence[str], source: str) -> Scenario:
+    """The scenario with every ``KEY=VALUE`` of ``assignments`` applied, validated again.
+
+    ``source`` names the scenario file; error messages name it with the
+    overrides, e.g. ``s.toml with --set mpc.horizon=0: mpc.horizon: must be >= 1, got 0``.
+    Raises :class:`UsageError` for an unknown or unsettable key and
+    :class:`~uavsec_cli.errors.ScenarioError` for a value the schema rejects.
+    """
+    if not assignments:
+        return scenario
+    data = scenario_to_dict(scenario)
+    swept = dict(data.get("sweep", {}))
+    for text in assignments:
+        key, value = parse_assignment(text)
+        check_key(key, text)
+        if key.startswith("sweep."):
+            swept[key[len("sweep."):]] = value
+        elif key in swept:
+            raise UsageError(f"--set {text}: {key} is swept by the scenario ([sweep]); "
+                             f"set sweep.{key}=[...] instead")
+        elif key == USERS_COUNT:
+            data["users"] = _first_users(data["users"], value, text)
+        elif "." in key:
+            table, name = key.split(".", 1)
+            data[table] = {**data[table], name: value}
+        else:
+            data[key] = value
+    data["sweep"] = swept
+    where = f"{source} with " + " ".join(f"--set {a}" for a in assignments)
+    return parse_scenario(data, where)
+
+
+def _first_users(users: list, count: object, text: str) -> list:
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= len(users):
+        raise UsageError(f"--set {text}: {USERS_COUNT} must be an integer between 1 and "
+                         f"{len(users)} (the number of users)")
+    return users[:count]
+
+
+def overrides_comment(assignments: Sequence[str]) -> str:
+    """The comment that heads a stored scenario.toml made with overrides."""
+    if not assignments:
+        return ""
+    lines = ["# Resolved with command-line overrides (the values below include them):"]
+    lines += [f"#   --set {a}" for a in assignments]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["SETTABLE", "apply_overrides", "check_key", "overrides_comment", "parse_assignment", "parse_value"]
