@@ -1,4 +1,4 @@
-"""`uavsec plot` (SPEC §11, §12): figures from synthetic result stores, through CliRunner."""
+"""`uavsec plot`: the paper's figures from synthetic result stores, through CliRunner."""
 
 from __future__ import annotations
 
@@ -134,12 +134,14 @@ def test_bad_options_exit_2(results, tmp_path, args, words):
     assert not (tmp_path / "f").exists()
 
 
-def test_results_naming_no_figure_exit_2(tmp_path):
+def test_results_naming_no_figure_get_the_standard_report(tmp_path):
     parent = tmp_path / "results"
     doubles.write_store(parent, Scenario(name="plain"), doubles.synthetic_case, with_manifest=False)
     result = invoke(parent, "--out", tmp_path / "f")
-    assert result.exit_code == 2
-    assert "no results for a figure" in result.stderr and result.stderr.count("\n") == 1
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (tmp_path / "f" / "plain").iterdir()) == [
+        "time_series.png", "trajectories.png"]
+    assert result.stderr == ""  # no notes about the paper's figures for a user's own results
 
 
 def test_figure_from_the_manifest(tmp_path):

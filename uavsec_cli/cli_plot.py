@@ -1,4 +1,10 @@
-"""The ``uavsec plot`` command (SPEC §11, §12): the paper's figures from stored results.
+"""The ``uavsec plot`` command: figures from stored results, never a re-run.
+
+A results folder whose scenario names a paper figure (``figure = "fig4"``)
+gets that figure, ``OUT/fig4.png``; any other folder, or every folder with
+``--report``, gets the standard report of :mod:`uavsec_cli.plots.report` in
+``OUT/<folder name>/`` (trajectories, time series and, for a sweep, the case
+metrics against the swept keys).
 
 :mod:`uavsec_cli.cli` registers :func:`plot` on its ``app``. Exit codes:
 0 when at least one figure was written; 2 for bad input (RESULTS_DIR missing
@@ -58,17 +64,23 @@ def plot(
         help="A results folder (OUT/<scenario name>) or a folder of them, e.g. results/.")],
     figure: Annotated[str | None, typer.Option(
         "--figure", metavar="figN", show_default=False,
-        help="Draw only this figure (fig2 ... fig7); default: every figure with results.")] = None,
+        help="Draw only this paper figure (fig2 ... fig7); default: each folder's figure, "
+             "or its standard report if it names none.")] = None,
+    report: Annotated[bool, typer.Option(
+        "--report", help="Draw the standard report for every folder, also those that name a "
+                         "paper figure.")] = False,
     out: Annotated[Path, typer.Option("--out", help="Folder the figures are written to.")] = Path("figures"),
     fmt: Annotated[str, typer.Option("--format", metavar="png|pdf", help="File format.")] = "png",
 ) -> None:
-    """Draw the paper's figures from stored results (figN -> OUT/figN.png)."""
+    """Draw figures from stored results: the paper's (OUT/figN.png) or a standard report (OUT/<name>/)."""
     from uavsec_cli import cli
     from uavsec_cli.plots import data as plot_data
     from uavsec_cli.plots.data import FIGURES
 
     if figure is not None and figure not in FIGURES:
         cli.fail_bad_input(f"--figure: must be one of {', '.join(FIGURES)}, got {figure!r}")
+    if figure is not None and report:
+        cli.fail_bad_input("--figure and --report exclude each other")
     if fmt not in FORMATS:
         cli.fail_bad_input(f"--format: must be png or pdf, got {fmt!r}")
     if out.exists() and not out.is_dir():
@@ -76,22 +88,12 @@ def plot(
     with cli.exit_on_bad_input():
         cat = plot_data.catalogue(results_dir)
 
-    if not cat.by_figure:
-        cli.fail_bad_input(f"{results_dir}: no results for a figure (no stored scenario names one; "
-                           "set figure = \"figN\" in the scenario file)")
-    wanted = [figure] if figure else list(FIGURES)
     notes: list[str] = []
-    if figure is None:
-        notes += [f"note: {root} names no figure; skipped" for root in cat.unnamed]
     written: list[Written] = []
     failed: list[str] = []
-    for fig_id in wanted:
-        folders = cat.folders(fig_id)
-        if not folders:
-            notes.append(f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})")
-            continue
-        for n, root in enumerate(folders):
-            outcome = _draw_one(fig_id, root, out, _output_name(fig_id, root, n == 0, fmt))
+
+    def collect(outcomes) -> None:
+        for outcome in outcomes:
             if isinstance(outcome, Written):
                 written.append(outcome)
             elif outcome.startswith("internal"):
@@ -99,8 +101,25 @@ def plot(
             else:
                 notes.append(outcome)
 
+    if report:
+        folders = sorted({p for ps in cat.by_figure.values() for p in ps} | set(cat.unnamed))
+        for root in folders:
+            collect(_draw_report(root, out, fmt))
+    else:
+        # The paper's figures missing from a folder of them are listed; a folder
+        # with no paper figure at all (a user's own results) is not told about them.
+        wanted = [figure] if figure else list(FIGURES) if cat.by_figure else []
+        for fig_id in wanted:
+            if not cat.folders(fig_id):
+                notes.append(f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})")
+            for n, root in enumerate(cat.folders(fig_id)):
+                collect([_draw_one(fig_id, root, out, _output_name(fig_id, root, n == 0, fmt))])
+        if figure is None:
+            for root in cat.unnamed:
+                collect(_draw_report(root, out, fmt))
+
     for line in notes + failed:
-        typer.echo(line if line.startswith(("note:", "fig")) else f"error: {line}", err=True)
+        typer.echo(line if line.startswith(("note:", "fig", "report")) else f"error: {line}", err=True)
     if written:
         _print_written(written)
     if failed:
@@ -109,18 +128,46 @@ def plot(
         raise typer.Exit(cli.EXIT_BAD_INPUT)
 
 
-def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
-    """Draw one figure from one folder: what was written, or a one-line reason why not."""
+def _load(root: Path, what: str):
+    """The results of one folder, or a one-line reason why there is nothing to draw."""
     from uavsec_cli.plots import data as plot_data
-    from uavsec_cli.plots import figures
 
     try:
         results = plot_data.load_results(root)
     except plot_data.PlotInputError as err:
-        return f"{fig_id}: {root}: {err}"
+        return f"{what}: {root}: {err}"
     if results.drawable.empty:
-        what = "no complete case" if results.cases.empty else "no case that flew (all failed)"
-        return f"{fig_id}: {root}: {what}; nothing to draw"
+        reason = "no complete case" if results.cases.empty else "no case that flew (all failed)"
+        return f"{what}: {root}: {reason}; nothing to draw"
+    return results
+
+
+def _draw_report(root: Path, out: Path, fmt: str) -> list[Written | str]:
+    """The standard report of one folder, in ``OUT/<folder name>/``."""
+    from uavsec_cli.plots import figures, report
+
+    results = _load(root, "report")
+    if isinstance(results, str):
+        return [results]
+    try:
+        drawn = report.draw_report(results)
+        folder = out / root.name
+        folder.mkdir(parents=True, exist_ok=True)
+        return [Written(f"report: {name}", root, len(results.drawable),
+                        figures.save(fig, folder / f"{name}.{fmt}")) for name, fig in drawn.items()]
+    except Exception as exc:  # a drawing bug must not hide the other folders
+        log = _log_failure(root, "report")
+        where = f"traceback in {log}" if log else "could not write the traceback log"
+        return [f"internal failure drawing the report of {root}: {type(exc).__name__}: {exc} ({where})"]
+
+
+def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
+    """Draw one figure from one folder: what was written, or a one-line reason why not."""
+    from uavsec_cli.plots import figures
+
+    results = _load(root, fig_id)
+    if isinstance(results, str):
+        return results
     try:
         fig = figures.draw(fig_id, results)
         out.mkdir(parents=True, exist_ok=True)
