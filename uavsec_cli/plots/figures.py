@@ -1,4 +1,4 @@
-"""The paper's figures (SPEC §11), one function per figure.
+"""The paper's Figs. 2-7, one function per figure (what each shows: docs/results.md).
 
 Each ``figN(results)`` takes a loaded :class:`~uavsec_cli.plots.data.ResultSet`
 and returns a matplotlib :class:`~matplotlib.figure.Figure` on an Agg canvas
@@ -58,9 +58,13 @@ GOAL_COLOUR = "gold"
 METHOD_COLOURS = {"online_mpc": "tab:purple", "bcd": "tab:brown", "offline_mpc": "tab:orange"}
 FORECAST_COLOURS = {"none": "#f4a261", "mean": "#e76f51", "exact": "#9c4a00"}  # offline_mpc shades
 METHOD_ORDER = ("bcd", "offline_mpc", "online_mpc")
-METHOD_STYLES = {"online_mpc": ("-", 3.4), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
+METHOD_STYLES = {"online_mpc": ("-", 6.5), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
+# Online MPC is a wide translucent band: a benchmark flying the same path stays visible on it.
+METHOD_ALPHA = {"online_mpc": 0.4}
+COINCIDENT_M = 1.0  # two mean paths closer than this at every slot are reported as coincident [m]
 FIG2_MAX_CURVES = 8
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
+ROUND_END = "P6"  # the stage whose value is the round's (after P6.1)
 STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
                "P5": "after P5.2 (beamforming)", "P6": "after P6.1 (AN)"}
 FORECAST_NAMES = {"none": "no forecast", "mean": "mean forecast", "exact": "exact forecast"}
@@ -211,7 +215,8 @@ def _mark_top(ax, geo) -> None:
     for k, (x, y) in enumerate(users):
         ax.annotate(f"user {k + 1}", (x, y), xytext=(6, 6), textcoords="offset points",
                     fontsize=8.5, color=USER_COLOUR, zorder=7)
-    ax.scatter([eve[0]], [eve[1]], marker="x", s=90, linewidth=2.5, color=EVE_COLOUR, zorder=6)
+    # Below the users, thinner than their markers: a user next to the eavesdropper stays visible.
+    ax.scatter([eve[0]], [eve[1]], marker="x", s=80, linewidth=2.0, color=EVE_COLOUR, zorder=5.5)
     ax.annotate("eavesdropper", eve[:2], xytext=(6, -12), textcoords="offset points", fontsize=8.5,
                 color=EVE_COLOUR, zorder=7)
     ax.plot(*start[:2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
@@ -220,19 +225,17 @@ def _mark_top(ax, geo) -> None:
 
 
 def _mark_profile_x(ax, geo) -> None:
-    """Start, goal, tolerance circle in the x-z plane; users and eavesdropper along x (bottom)."""
-    users, eve, start, goal, tol, sc = geo
-    strip = ax.get_xaxis_transform()  # x in data, y in axes fraction
-    ax.scatter(users[:, 0], np.full(len(users), 0.04), marker="^", s=70, color=USER_COLOUR,
-               edgecolor="k", linewidth=0.6, transform=strip, zorder=6, clip_on=False)
-    for k, x in enumerate(users[:, 0]):
-        ax.text(x, 0.09, f"user {k + 1}", transform=strip, fontsize=8, color=USER_COLOUR,
-                ha="center", va="bottom")
-    ax.scatter([eve[0]], [0.04], marker="x", s=80, linewidth=2.5, color=EVE_COLOUR, transform=strip,
-               zorder=6, clip_on=False)
+    """Start, goal and tolerance circle in the x-z plane.
+
+    The users and the eavesdropper are on the ground (z = 0), far below the
+    altitude band drawn here: they are marked in the top view only.
+    """
+    _, _, start, goal, tol, sc = geo
     ax.plot(start[0], start[2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.plot(goal[0], goal[2], "*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.add_patch(Circle((goal[0], goal[2]), tol, fill=False, ls="--", ec="0.25", lw=1.2, zorder=5))
+    ax.text(0.01, 0.02, "users and eavesdropper are on the ground: see the top view",
+            transform=ax.transAxes, fontsize=7.5, color="0.4", ha="left", va="bottom")
     _altitude_limits(ax, sc)
 
 
@@ -244,7 +247,7 @@ def _altitude_limits(ax, sc) -> None:
         ax.text(1.0, z, f" {name}", transform=ax.get_yaxis_transform(), fontsize=8, color="0.4",
                 va="center", ha="left", clip_on=False)
     span = z_hi - z_lo
-    ax.set_ylim(z_lo - 0.22 * span, z_hi + 0.08 * span)
+    ax.set_ylim(z_lo - 0.12 * span, z_hi + 0.08 * span)
 
 
 # --------------------------------------------------------------------------- trajectory series
@@ -261,6 +264,7 @@ class Series:
     goal: np.ndarray
     ls: str = "-"
     lw: float = 2.1
+    alpha: float = 1.0
 
     @property
     def stacked(self) -> tuple[np.ndarray, np.ndarray]:
@@ -275,7 +279,7 @@ class Series:
         return len(self.trajectories) > 1
 
     def handle(self) -> Line2D:
-        return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, label=self.label)
+        return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, alpha=self.alpha, label=self.label)
 
 
 def _series(results: ResultSet, groups, labels: Sequence[str], colours: Sequence,
@@ -301,8 +305,9 @@ def _path(ax, s: Series, xi: int, yi: int, with_points: bool = True) -> Line2D:
         for tr in s.trajectories:
             ax.plot(tr.q_m[:, xi], tr.q_m[:, yi], color=s.colour, lw=0.7, alpha=0.35, zorder=3)
     mean = q.mean(axis=0)
-    (line,) = ax.plot(mean[:, xi], mean[:, yi], color=s.colour, lw=s.lw, ls=s.ls, zorder=4,
-                      marker="." if with_points and len(mean) <= 60 else None, ms=4, label=s.label)
+    (line,) = ax.plot(mean[:, xi], mean[:, yi], color=s.colour, lw=s.lw, ls=s.ls, zorder=4, alpha=s.alpha,
+                      marker="." if with_points and len(mean) <= 60 and s.alpha == 1.0 else None, ms=4,
+                      label=s.label)
     ax.plot(mean[-1, xi], mean[-1, yi], "o", ms=7, mfc="white", mec=s.colour, mew=2, zorder=8)
     return line
 
@@ -312,7 +317,7 @@ def _against_time(ax, s: Series, values: np.ndarray) -> Line2D:
     t, _ = s.stacked
     if s.several:
         ax.fill_between(t, values.min(axis=0), values.max(axis=0), color=s.colour, alpha=0.18, lw=0)
-    (line,) = ax.plot(t, values.mean(axis=0), color=s.colour, ls=s.ls, lw=s.lw, label=s.label)
+    (line,) = ax.plot(t, values.mean(axis=0), color=s.colour, ls=s.ls, lw=s.lw, alpha=s.alpha, label=s.label)
     return line
 
 
@@ -421,7 +426,7 @@ def _view_3d(ax, series: Sequence[Series], geo) -> None:
         if s.several:
             for tr in s.trajectories:
                 ax.plot(*tr.q_m.T, color=s.colour, lw=0.6, alpha=0.3)
-        ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls)
+        ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls, alpha=s.alpha)
         ax.plot(mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8)
         ax.plot(*mean[-1], "o", ms=6, mfc="white", mec=s.colour, mew=2)
     ax.scatter(users[:, 0], users[:, 1], np.zeros(len(users)), marker="^", s=70, color=USER_COLOUR,
@@ -450,7 +455,13 @@ def _view_3d(ax, series: Sequence[Series], geo) -> None:
 
 
 def fig2(results: ResultSet) -> Figure:
-    """J and Φ against the inner iteration at slot 0, one curve per case."""
+    """J and Φ against the inner iteration at slot 0, one colour per case.
+
+    The main (bold) curves are the per-round values, after P6.1 of each round,
+    which the paper draws; the values after every stage are thin and faint
+    behind them. Within a round, P4 moves the UAV with the beams frozen and
+    can raise Φ; the next P5.2 removes that (docs/model.md, "P4").
+    """
     cases = results.drawable
     keys = ["method", *results.swept_keys, "seed"]
     groups = [(tuple(plain(row[k]) for k in keys), row)
@@ -460,50 +471,60 @@ def fig2(results: ResultSet) -> Figure:
     groups = groups[:FIG2_MAX_CURVES]
     varying = _varying(groups, keys)
     colours = matplotlib.colormaps["tab10"].colors
-    fig = _new_figure(9.5, 7.2)
-    ax_j, ax_phi = fig.subplots(2, 1, sharex=True)
+    fig, main, strip = _with_strip(9.5, 7.2, min(len(groups), FIG2_MAX_CURVES))
+    ax_j, ax_phi = main.subplots(2, 1, sharex=True)
     max_iter = 0
-    handles, phi = [], []
+    handles, phi_round, phi_all = [], [], []
     for n, (values, row) in enumerate(groups):
         it = results.iterations_at(row["case_id"], 0)
         if it.empty:
             continue
         colour = colours[n % len(colours)]
-        label = ", ".join(key_label(keys[i], values[i]) for i in varying) or str(row["method"])
+        label = ", ".join(key_label(keys[i], values[i]) for i in varying) or "per round (after P6.1)"
+        rounds = it[it["stage"].isin(("init", ROUND_END))]
         for ax, column in ((ax_j, "objective"), (ax_phi, "penalized_objective")):
-            ax.plot(it["step"], it[column], color=colour, lw=1.6, zorder=3)
+            ax.plot(it["step"], it[column], color=colour, lw=0.9, ls=":", alpha=0.6, zorder=2)
             for stage, marker in STAGE_MARKERS.items():
-                sel = it[it["stage"] == stage]
-                ax.plot(sel["step"], sel[column], ls="", marker=marker, ms=6.5, color=colour,
-                        mec="k", mew=0.5, zorder=4)
-        handles.append(Line2D([], [], color=colour, lw=1.6, label=label))
-        phi.extend(it["penalized_objective"])
+                sel = it[(it["stage"] == stage) & (stage != "init")]
+                ax.plot(sel["step"], sel[column], ls="", marker=marker, ms=4.5, color=colour, alpha=0.45,
+                        mec="none", zorder=2)
+            ax.plot(rounds["step"], rounds[column], color=colour, lw=2.6, marker="o", ms=7, mec="k",
+                    mew=0.6, zorder=4)
+        handles.append(Line2D([], [], color=colour, lw=2.6, marker="o", ms=7, mec="k", mew=0.6, label=label))
+        phi_round.extend(rounds["penalized_objective"])
+        phi_all.extend(it["penalized_objective"])
         max_iter = max(max_iter, int(it["iteration"].max()))
     if not handles:
         for ax in (ax_j, ax_phi):
             ax.text(0.5, 0.5, "no iteration records at slot 0", transform=ax.transAxes,
                     ha="center", va="center", color="0.4")
-    if phi and min(phi) > 0 and max(phi) / min(phi) > 3:
+    if phi_all and min(phi_all) > 0 and max(phi_all) / min(phi_all) > 3:
         ax_phi.set_yscale("log")  # the first P5.2 removes most of the slack penalty
         _plain_log_labels(ax_phi)
         ax_phi.set_ylabel(r"penalised objective $\Phi$ (log scale)")
+    else:
+        ax_phi.set_ylabel(r"penalised objective $\Phi$")
     ticks = np.arange(0, max_iter + 1)
     ax_phi.set_xticks(ticks, ["0\n(init)", *[str(t) for t in ticks[1:]]])
     ax_phi.set_xlim(-0.15, max_iter + 0.15)
-    ax_phi.set_xlabel(r"inner iteration $\tau$ (within each: P4 $\rightarrow$ P5.2 $\rightarrow$ P6.1)")
+    ax_phi.set_xlabel(r"inner iteration $\tau$ (each round: P4 $\rightarrow$ P5.2 $\rightarrow$ P6.1)")
     ax_j.set_ylabel("objective J")
     ax_j.set_title("Horizon objective J (exact model)")
-    if ax_phi.get_yscale() != "log":
-        ax_phi.set_ylabel(r"penalised objective $\Phi$")
     ax_phi.set_title(r"Penalised objective $\Phi$ = J + rate-violation and rank-one penalties")
-    stage_handles = [Line2D([], [], ls="", marker=m, ms=6.5, color="0.6", mec="k", mew=0.5,
-                            label=STAGE_NAMES[s]) for s, m in STAGE_MARKERS.items()]
-    if len(handles) > 1:
-        ax_j.legend(handles=handles, loc="upper right", title="case")
-    ax_phi.legend(handles=stage_handles, loc="best", title="stage")
+    stage_handles = [Line2D([], [], color="0.45", lw=0.9, ls=":", label="after every stage:")]
+    stage_handles += [Line2D([], [], ls="", marker=m, ms=5, color="0.45", alpha=0.6, mec="none",
+                             label=STAGE_NAMES[s]) for s, m in STAGE_MARKERS.items() if s != "init"]
+    series = handles if len(handles) > 1 else [Line2D([], [], color=colours[0], lw=2.6, marker="o", ms=7,
+                                                       mec="k", mew=0.6,
+                                                       label="per round (after P6.1): the paper's curve")]
+    note = ""
+    if len(phi_round) > 1 and max(np.diff(phi_round)) <= 1e-9 * max(1.0, abs(max(phi_round))):
+        note = "per round Φ never rises; P4 can raise it within a round (beams frozen), the next P5.2 removes that"
+    extra = f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)" if left_out else ""
+    _legend_strip(strip, series, stage_handles, _footer_text(results, extra))
+    if note:
+        strip.text(0.996, 0.03, note, ha="right", va="bottom", fontsize=8, color="0.2")
     fig.suptitle("Fig. 2 — Convergence of the alternating optimisation at slot 0")
-    _footer(fig, results, f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)"
-            if left_out else "")
     return fig
 
 
@@ -569,6 +590,7 @@ def fig4(results: ResultSet) -> Figure:
         colours = list(matplotlib.colormaps["tab10"].colors[: len(groups)])
     series = _series(results, groups, labels, colours, styles)
     for s in series:
+        s.alpha = METHOD_ALPHA.get(s.label.split(" ")[0].split(",")[0].rstrip(":"), 1.0)
         s.label += f": final {metres(s.final_distances.mean())}"
     drawn = sorted(series, key=lambda s: -s.lw)  # the widest first, so identical paths stay visible
     geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
@@ -580,12 +602,40 @@ def fig4(results: ResultSet) -> Figure:
     _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
     _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
                   _footer_text(results, "o: end point q(n)"))
+    note = coincidence_note(series)
+    if note:
+        strip.text(0.996, 0.03, note, ha="right", va="bottom", fontsize=8.5, color="0.15")
     sc = geo[5]
     dist = sc.disturbance.model + (f", std {sc.disturbance.std_m:g} m" if sc.disturbance.std_m else "")
     if sc.disturbance.model == "wind":
         dist += ", wind [" + ", ".join(f"{w:g}" for w in sc.disturbance.wind_mps) + "] m/s"
     fig.suptitle(f"Fig. 4 — Trajectories under disturbance ({dist}): BCD, offline MPC, online MPC")
     return fig
+
+
+def coincident_pairs(series: Sequence[Series], tol_m: float = COINCIDENT_M) -> list[tuple[Series, Series, float]]:
+    """Pairs of series whose mean paths stay within ``tol_m`` of each other at every slot [m]."""
+    pairs = []
+    for i, a in enumerate(series):
+        for b in series[i + 1:]:
+            qa, qb = a.stacked[1].mean(axis=0), b.stacked[1].mean(axis=0)
+            n = max(len(qa), len(qb))
+            qa = np.vstack([qa, np.repeat(qa[-1:], n - len(qa), axis=0)])
+            qb = np.vstack([qb, np.repeat(qb[-1:], n - len(qb), axis=0)])
+            gap = float(np.max(np.linalg.norm(qa - qb, axis=1)))
+            if gap <= tol_m:
+                pairs.append((a, b, gap))
+    return pairs
+
+
+def coincidence_note(series: Sequence[Series]) -> str:
+    """"Coincident paths: A and B (largest gap 0.0 m)", or "" when no two paths coincide."""
+    pairs = coincident_pairs(series)
+    if not pairs:
+        return ""
+    name = lambda s: s.label.split(": final")[0]  # noqa: E731
+    parts = [f"{name(a)} and {name(b)} (largest gap {gap:.1f} m)" for a, b, gap in pairs]
+    return "coincident paths, drawn one on the other: " + "; ".join(parts)
 
 
 # --------------------------------------------------------------------------- fig 5
@@ -640,8 +690,8 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
     r_levels = sorted({g[0][1] for g in groups}, reverse=True)
     an_colours = dict(zip(an_levels, _sequential(len(an_levels), "viridis")))
     varying = [i for i in _varying(groups, keys) if i >= 2]
-    fig = _new_figure(13, 5.8)
-    ax_tx, ax_fly = fig.subplots(1, 2)
+    fig, main, strip = _with_strip(13, 5.8, len(groups) + 1)  # legend below the panels, off the data
+    ax_tx, ax_fly = main.subplots(1, 2)
     handles = []
     n_seeds = 1
     xs_all = set()
@@ -682,9 +732,9 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
     if n_seeds > 1:
         handles.append(Line2D([], [], ls="", marker="|", ms=12, mew=1.2, color="0.3",
                               label=f"bars: min–max over {n_seeds} seeds"))
-    ax_tx.legend(handles=handles, loc="best")
+    _legend_strip(strip, handles, [], _footer_text(
+        results, "markers: mean over seeds; curves offset slightly in x for legibility"))
     fig.suptitle(title)
-    _footer(fig, results, "markers: mean over seeds; curves offset slightly in x for legibility")
     return fig
 
 
