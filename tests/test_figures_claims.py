@@ -118,3 +118,21 @@ def test_fig7_transmit_power_rises_with_users(results):
     for _, g in c.groupby(["limits.an_power_min_w", "limits.r_max_bps_hz"]):
         g = g.sort_values("users.count")
         assert g.mean_transmit_power_w.iloc[-1] > g.mean_transmit_power_w.iloc[0]
+
+
+def test_example_script_rebuilds_fig4s_final_distances(results):
+    """examples/read_results.py, run as a user would, gives the numbers of Fig. 4's last panel."""
+    import subprocess
+    import sys
+
+    out, prefix = results
+    root = out / f"{prefix}fig4"
+    script = Path(__file__).resolve().parents[1] / "examples" / "read_results.py"
+    done = subprocess.run([sys.executable, str(script), str(root)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    stored = cases(results, "fig4")
+    for method in ("bcd", "online_mpc"):
+        mean = stored[stored.method == method].drop_duplicates("seed").final_distance_m.mean()
+        line = next(ln for ln in done.stdout.splitlines() if ln.split()[:1] == [method])
+        assert f"{mean:.1f}" in line.split()
+    assert "largest difference to cases.final_distance_m" in done.stdout
