@@ -3,7 +3,7 @@
 Run with ``make bench`` (or ``.venv/bin/python bench/run.py``); ``--quick`` runs a
 smaller grid. Prints each table and writes them to ``bench/results.md``.
 
-What is measured (SPEC §13): ``step_wall_s`` is the wall time of a whole MPC
+What is measured (docs/decisions.md, "Speed"): ``step_wall_s`` is the wall time of a whole MPC
 step (warm start, tau rounds of P4/P5.2/P6.1 with parameter updates, exact-model
 records, extraction), ``solver_s`` the sum of Clarabel's own solve times in that
 step. Slot 0, where each shape is compiled, is excluded from the per-step

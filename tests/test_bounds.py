@@ -1,4 +1,4 @@
-"""Property tests of the convex bounds of P4, P5.2 and P6.1 (SPEC §7).
+"""Property tests of the convex bounds of P4, P5.2 and P6.1 (docs/model.md, section 3).
 
 Every bound must hold on random points and be tight at the expansion point.
 The bounds' right-hand sides are the cvxpy expressions the subproblem classes

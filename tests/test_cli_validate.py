@@ -1,4 +1,4 @@
-"""`uavsec validate` and `uavsec --help` through CliRunner (SPEC §12)."""
+"""`uavsec validate` and `uavsec --help` through CliRunner."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's figure claims (SPEC §11), on the tiny CI variants in scenarios/ci/.
+"""The paper's figure claims, on the tiny CI variants in scenarios/ci/.
 
 Each variant is run through `uavsec run` (2 workers), then `uavsec plot` draws
 every figure from the stored results. The claims are checked numerically on

@@ -1,4 +1,4 @@
-"""The benchmarks against online MPC (SPEC §8, the paper's Fig. 4 claims)."""
+"""The benchmarks against online MPC (docs/model.md, section 4; the paper's Fig. 4 claims)."""
 
 from __future__ import annotations
 

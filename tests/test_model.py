@@ -1,4 +1,4 @@
-"""Property and hand-example tests of the pure-numpy physical model (SPEC §2–5)."""
+"""Property and hand-example tests of the pure-numpy physical model (docs/model.md, section 1)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from uavsec_cli.model.rates import rates_matrices, rates_vectors, received_power
 
 TABLE_I = PropulsionParams(weight_n=39.2, air_density=1.225, rotor_area_m2=1.0, profile_drag=0.08)
 
-# ---------------------------------------------------------------- power (SPEC §3)
+# ---------------------------------------------------------------- power (eq. 7, Lemma 1)
 
 
 def test_hover_power_table_one():
@@ -45,7 +45,7 @@ def test_power_hand_example_level_flight():
     induced = W**2 / (np.sqrt(2) * rho * S) * (25.0 + np.sqrt(625.0 + 4 * Vh**4)) ** -0.5
     drag = zeta * rho * S / 8.0 * 125.0
     assert propulsion_power(np.array([3.0, 4.0, 0.0]), TABLE_I) == pytest.approx(induced + drag, rel=1e-12)
-    # climbing adds W v_z, descending subtracts it (can go negative, SPEC §3)
+    # climbing adds W v_z, descending subtracts it (can go negative: the paper's model)
     assert propulsion_power(np.array([3.0, 4.0, 2.0]), TABLE_I) == pytest.approx(induced + drag + 2 * W, rel=1e-12)
     assert propulsion_power(np.array([0.0, 0.0, -30.0]), TABLE_I) < 0.0
 
@@ -115,7 +115,7 @@ def test_g_gradient_matches_finite_difference(b, Vh, seed):
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6 * max(1.0, np.abs(fd).max()))
 
 
-# ---------------------------------------------------------------- channel (SPEC §4)
+# ---------------------------------------------------------------- channel (eq. 8-11)
 
 pos_q = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000), st.floats(100, 1000)).map(np.array)
 pos_p = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)).map(np.array)
@@ -140,7 +140,7 @@ def test_channel_gain_and_unit_modulus(q, p, N, alpha, g0_db, s):
 
 
 def test_steering_sign_convention_hand_example():
-    """Array along x, node at +x of the UAV: sin(theta) = 400/500 = 0.8 > 0 (SPEC §4)."""
+    """Array along x, node at +x of the UAV: sin(theta) = 400/500 = 0.8 > 0 (docs/model.md, "Channels")."""
     params = ChannelParams(antennas=4, spacing_wavelengths=0.5, array_axis=(1.0, 0.0, 0.0), g0_db=-60.0)
     q = np.array([0.0, 0.0, 300.0])
     p = np.array([400.0, 0.0])
@@ -171,7 +171,7 @@ def test_noise_power():
     assert noise_power_w(30.0) == pytest.approx(1.0, rel=1e-12)
 
 
-# ---------------------------------------------------------------- rates (SPEC §5)
+# ---------------------------------------------------------------- rates (eq. 16-18)
 
 # Two users, N = 2, explicit rows h_k^H, g^H and vectors.
 H1 = np.array([1.0, 1.0])  # h_1^H
@@ -244,7 +244,7 @@ def test_rates_vectors_match_matrices_random(seed, K, N):
         assert Cv[k] == pytest.approx(C, rel=1e-10)
 
 
-# ---------------------------------------------------------------- motion (SPEC §2)
+# ---------------------------------------------------------------- motion (eq. 2-6)
 
 
 def test_propagate_hand_example():

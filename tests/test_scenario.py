@@ -1,4 +1,4 @@
-"""Scenario loading, validation, sweep expansion and TOML output (SPEC §9)."""
+"""Scenario loading, validation, sweep expansion and TOML output (docs/scenarios.md)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from uavsec_cli.scenario import (
 from uavsec_cli.scenario.loader import dumps_toml
 from uavsec_cli.scenario.schema import DEFAULT_USERS, Scenario, User
 
-# Every key of SPEC §9, none at its default.
+# Every key of the schema (docs/scenarios.md), none at its default.
 FULL = """
 name = "full-1.x"
 figure = "fig6"

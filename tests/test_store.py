@@ -1,4 +1,4 @@
-"""The result store (SPEC §10): schemas, atomic writes, read-back, cleanup, lock, manifest."""
+"""The result store (docs/results.md): schemas, atomic writes, read-back, cleanup, lock, manifest."""
 
 from __future__ import annotations
 

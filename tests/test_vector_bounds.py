@@ -1,4 +1,4 @@
-"""Property tests of the bounds of the vector P5/P6 (solver.method = "vector", SPEC §7).
+"""Property tests of the bounds of the vector P5/P6 (solver.method = "vector", docs/decisions.md).
 
 Mirrors tests/test_bounds.py: every bound holds on random points and is tight
 at the expansion point. The bounds' right-hand sides are the cvxpy

@@ -24,7 +24,7 @@ from rich.text import Text
 from .errors import UavsecError
 from .scenario import Case, Scenario, expand_cases, load_scenario, scenario_to_toml
 
-EXIT_BAD_INPUT = 2  # bad input: one line on stderr, nothing written (README, "Bad input")
+EXIT_BAD_INPUT = 2  # bad input: one line on stderr, nothing written (README, "Commands")
 
 
 def _flags_shown_as_flags() -> None:

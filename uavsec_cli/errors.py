@@ -1,4 +1,4 @@
-"""Exceptions for bad input (SPEC §12: exit code 2, a one-line message).
+"""Exceptions for bad input (exit code 2 and a one-line message; README, "Commands").
 
 Each error carries the ``file`` it concerns, the dotted ``key`` inside it and
 the ``reason``. ``str(error)`` joins the parts that are present into one line::
@@ -46,7 +46,7 @@ def _rebuild(cls: type[UavsecError], reason: str, key: str | None, file: str | N
 
 
 class ScenarioError(UavsecError):
-    """A scenario file is missing, unreadable, not TOML, or invalid (SPEC §9)."""
+    """A scenario file is missing, unreadable, not TOML, or invalid (docs/scenarios.md)."""
 
 
 class UsageError(UavsecError):

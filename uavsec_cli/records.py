@@ -1,4 +1,4 @@
-"""What one finished case hands to the store (SPEC §10).
+"""What one finished case hands to the store (docs/results.md).
 
 The controller fills a :class:`CaseResult`; the store writes it. Neither knows
 the other: this module is the contract between them.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-# Column order of each table, as SPEC §10 names them. Swept keys are extra
+# Column order of each table (units and meanings: docs/results.md). Swept keys are extra
 # columns of ``cases`` (named by the dotted key, e.g. "mpc.horizon").
 CASES_COLUMNS = (
     "case_id", "method", "seed", "status", "n_slots", "reached_goal",

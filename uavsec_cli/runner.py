@@ -5,7 +5,7 @@ The runner knows nothing about the physics: it takes the case function
 the tests) as an argument. Workers only compute; the parent process alone
 writes files, one case at a time as results arrive, so stored data never
 depend on the worker count, the executor, the completion order or process ids
-(SPEC §10, §12).
+(docs/results.md).
 
 Executors: ``local`` (this process, or a pool of spawned processes) and
 ``dask`` (an existing ``distributed`` cluster, given by its scheduler address;

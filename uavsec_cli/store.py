@@ -1,4 +1,4 @@
-"""Result store: one folder per scenario, Parquet tables, one file per case (SPEC §10).
+"""Result store: one folder per scenario, Parquet tables, one file per case (docs/results.md).
 
 Layout of ``<out>/<scenario.name>/``::
 
@@ -377,7 +377,7 @@ def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
 
 
 def package_versions() -> dict[str, str | None]:
-    """Versions of python and the packages named in SPEC §10 (None if absent)."""
+    """Versions of python and the packages recorded in the manifest (None if absent)."""
     versions: dict[str, str | None] = {"python": platform.python_version()}
     for name in MANIFEST_PACKAGES:
         try:

@@ -1,4 +1,4 @@
-"""The alternating loop of Algorithm 1: tau rounds of P4 -> P5.2 -> P6.1 (SPEC §7–8)."""
+"""The alternating loop of Algorithm 1: tau rounds of P4 -> P5.2 -> P6.1 (docs/model.md)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ class Subproblems:
 
 
 def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp") -> Subproblems:
-    """Compiled problems for this shape and solver method, built once per process (SPEC §13)."""
+    """Compiled problems for this shape and solver method, built once per process (DPP)."""
     if method not in METHOD_CLASSES:
         raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
     key = (data.K, data.N, slots, data.distance_form, reuse, method)

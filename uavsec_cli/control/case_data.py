@@ -1,6 +1,6 @@
 """Constants of one case, derived once from its Scenario, and the horizon iterate.
 
-Everything here is SI; the subproblems apply the numerical scaling of SPEC §1
+Everything here is SI; the subproblems apply the numerical scaling of docs/decisions.md ("Numerics")
 (km, noise-normalised channels) themselves.
 """
 
@@ -162,7 +162,7 @@ def principal(X: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def rank_one_vector(X: np.ndarray) -> np.ndarray:
-    """w = sqrt(lambda_1) u_1: the vector actually transmitted for a lifted X (SPEC §7)."""
+    """w = sqrt(lambda_1) u_1: the vector actually transmitted for a lifted X (docs/model.md)."""
     u, lam = principal(X)
     return np.sqrt(lam)[..., None] * u
 

@@ -1,4 +1,4 @@
-"""Disturbance sequences d(i), seeded per case (SPEC §8)."""
+"""Disturbance sequences d(i), seeded per case (docs/model.md, "Disturbance")."""
 
 from __future__ import annotations
 

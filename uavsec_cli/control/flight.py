@@ -34,7 +34,7 @@ class FlownSlot:
 
 
 def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """v, w_k, m and the rank gaps of horizon slot j of an iterate (SPEC §7, "What is transmitted")."""
+    """v, w_k, m and the rank gaps of horizon slot j of an iterate (docs/model.md, "What is transmitted")."""
     return it.v[j].copy(), rank_one_vector(it.W[j]), rank_one_vector(it.M[j]), rank1_gap(it.W[j])
 
 

@@ -1,4 +1,4 @@
-"""The initial guess and the warm start of Algorithm 1 (SPEC §8)."""
+"""The initial guess and the warm start of Algorithm 1 (docs/model.md, section 4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Per-slot, per-user and per-case records under the exact model (SPEC §5, §10)."""
+"""Per-slot, per-user and per-case records under the exact model (docs/results.md)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from .case_data import CaseData
 from .flight import FlownSlot
 from .objective import rate_violation
 
-FEASIBLE_TOL = 1e-6  # SPEC §6: feasible = (max_violation <= 1e-6)
+FEASIBLE_TOL = 1e-6  # feasible = (max_violation <= 1e-6)
 SLOT_OK = "ok"  # slots.status when every solve of the slot succeeded
 STATUS_FAILURES_SHOWN = 3  # failures named in slots.status; the case log has them all
 
@@ -19,7 +19,7 @@ STATUS_FAILURES_SHOWN = 3  # failures named in slots.status; the case log has th
 def slot_status(failures: list[str]) -> str:
     """``"ok"``, or the slot's failed solves, e.g. ``"P5@2: failed: CLARABEL:SolverError, ..."``.
 
-    A failed solve kept the previous iterate (SPEC §13). At most
+    A failed solve kept the previous iterate (docs/model.md, "Solving"). At most
     STATUS_FAILURES_SHOWN are named, then how many there were.
     """
     if not failures:

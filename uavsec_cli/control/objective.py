@@ -1,4 +1,4 @@
-"""The horizon objective under the exact model (SPEC §6–7).
+"""The horizon objective under the exact model (docs/model.md, "Objective").
 
 J   = sum_j  w1 l(q_{j+1}) + w2 P(v_j)/P_hover + w4 P_tx,j/P_tx,max - w3 sum_k [R_k - C_e,k]^+
 Phi = J° + slack_penalty * (rate-constraint violation) + delta * sum (Tr X - lambda_max X),
@@ -6,7 +6,7 @@ J° being J with R_k - C_e,k in place of its positive part.
 
 The distance term of slot j is taken at q_{j+1}, the position that slot's
 velocity leads to: q_j = q(i) is measured and fixed, so l(q(i)) cannot be
-influenced (README, "Choices").
+influenced (docs/decisions.md, "Choices where the paper is silent").
 """
 
 from __future__ import annotations

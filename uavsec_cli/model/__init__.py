@@ -1,4 +1,4 @@
-"""The physical model: pure numpy, SI units, no cvxpy (SPEC §2–5).
+"""The physical model: pure numpy, SI units, no cvxpy (docs/model.md, section 1).
 
 Both the reported metrics and the tests' oracles use these functions.
 """

@@ -1,4 +1,4 @@
-"""Uniform-linear-array line-of-sight channels, eq. 8–11 (SPEC §4)."""
+"""Uniform-linear-array line-of-sight channels, eq. 8–11 (docs/model.md)."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def steering_rows(q, p, params: ChannelParams) -> np.ndarray:
     """Unit-gain steering rows [e^(-j 2 pi s n sin(theta))]_n, shape (..., N).
 
     ``q`` is the UAV position (..., 3) and ``p`` the node position(s) (..., 2|3);
-    sin(theta) = a.(p - q)/d (SPEC §4, sign exactly as written).
+    sin(theta) = a.(p - q)/d (docs/model.md, "Channels").
     """
     q = np.asarray(q, dtype=float)
     diff = _ground(p) - q

@@ -1,4 +1,4 @@
-"""UAV kinematics and motion limits, eq. 1–6 and 19b–19e (SPEC §2)."""
+"""UAV kinematics and motion limits, eq. 1–6 and 19b–19e (docs/model.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Rotary-wing propulsion power, eq. 7, and its convex upper bound (Lemma 1, SPEC §3)."""
+"""Rotary-wing propulsion power, eq. 7, and its convex upper bound (Lemma 1, eq. 24-26; docs/model.md)."""
 
 from __future__ import annotations
 
@@ -31,14 +31,14 @@ class PropulsionParams:
 
 
 def _g(vh_sq: np.ndarray, hover_speed: float) -> np.ndarray:
-    """g(v_h) = |v_h|^2 + sqrt(|v_h|^4 + 4 V_h^4), convex in v_h (SPEC §3)."""
+    """g(v_h) = |v_h|^2 + sqrt(|v_h|^4 + 4 V_h^4), convex in v_h (the tangent used in P_ub)."""
     return vh_sq + np.sqrt(vh_sq**2 + 4.0 * hover_speed**4)
 
 
 def propulsion_power(v, params: PropulsionParams) -> np.ndarray:
     """P(v) of eq. 7 [W] for velocities ``v`` of shape (..., 3) [m/s].
 
-    Can be negative in a steep descent: that is the paper's model (SPEC §3).
+    Can be negative in a steep descent: that is the paper's model.
     """
     v = np.asarray(v, dtype=float)
     vh_sq = v[..., 0] ** 2 + v[..., 1] ** 2

@@ -1,4 +1,4 @@
-"""Achievable, eavesdropper and secrecy rates, eq. 12–18 (SPEC §5).
+"""Achievable, eavesdropper and secrecy rates, eq. 16–18 (docs/model.md).
 
 Two entry points: transmit vectors (what is sent) and lifted matrices
 W_k, M (the SDP iterates); with W_k = w_k w_k^H they agree.

@@ -1,4 +1,4 @@
-"""The paper's figures from stored results (SPEC §11): ``uavsec plot``.
+"""Figures from stored results, ``uavsec plot``: the paper's Figs. 2-7 and a standard report.
 
 - :mod:`uavsec_cli.plots.data` finds results folders and reads them (the
   store only, never an optimisation), and rebuilds each case's trajectory.

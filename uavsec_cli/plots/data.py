@@ -1,6 +1,6 @@
 """Results for the figures: find results folders, read them, rebuild trajectories.
 
-This module only reads the result store (SPEC §10); it never runs an
+This module only reads the result store (docs/results.md); it never runs an
 optimisation. The figures (:mod:`uavsec_cli.plots.figures`) get everything
 they draw from here.
 

@@ -50,7 +50,7 @@ from .schema import (
     Weights,
 )
 
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")  # SPEC §11
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")  # the paper's figures `uavsec plot` draws
 
 # The tables of plain values, by TOML name.
 _TABLES: dict[str, type] = {
@@ -521,7 +521,7 @@ def _check_consistency(s: Scenario) -> None:
 
 
 def _check_propulsion(uav: UAV) -> None:
-    """The rotor model's constants must be finite, nonzero numbers (SPEC §3).
+    """The rotor model's constants must be finite, nonzero numbers (eq. 7).
 
     The hover speed V_h = sqrt(W / (2 rho S)) enters as V_h^4 and the
     induced-power coefficient is W^2 / (sqrt(2) rho S): extreme weights,

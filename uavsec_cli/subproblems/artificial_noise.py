@@ -1,4 +1,4 @@
-"""P6.1: artificial noise for fixed trajectory and beams (eq. 57–61, SPEC §7).
+"""P6.1: artificial noise for fixed trajectory and beams (eq. 57–69; docs/model.md).
 
 Per horizon slot j an SDP in the lifted AN matrix M_j >= 0. With the beams
 fixed, T_k(M) = c_k + Tr(H_k M) and I_k(M) = T_k - Tr(H_k W_k):

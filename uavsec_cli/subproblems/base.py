@@ -1,6 +1,6 @@
 """What the three subproblems share: solving with fallbacks, statistics, caching.
 
-Each subproblem is compiled once per shape with cvxpy Parameters (DPP, SPEC §13)
+Each subproblem is compiled once per shape with cvxpy Parameters (DPP; docs/model.md, "Solving")
 and re-solved with new parameter values. ``reuse=False`` rebuilds the problem
 before every solve, as MATLAB CVX does: the honest baseline for benchmarks.
 """
@@ -40,7 +40,7 @@ ATTEMPTS = (
 # P4's exponential cones: at 1e-7 Clarabel stalls near 1e-6 and ends "almost solved"
 # after ~90 iterations, where 1e-6 is reached in ~30 (3x less solver time, the
 # same objective to 2e-6 relative; measured on the reference case). The SDPs
-# keep 1e-7: their step must not raise Phi (SPEC §7).
+# keep 1e-7: their step must not raise Phi (docs/model.md).
 ATTEMPTS_1E6 = (("CLARABEL", {**ATTEMPTS[0][1], "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6,
                               "tol_feas": 1e-6}, False),) + ATTEMPTS[1:]
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
@@ -125,7 +125,7 @@ def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> f
     and only the primal values of the problem's variables are unpacked:
     cvxpy's ``unpack_results`` also recovers every dual and every auxiliary
     variable, which took a sixth of each MPC step of the vector method
-    (README, "Speed"). Other solvers run through ``problem.solve``. Raises
+    (docs/decisions.md, "Speed"). Other solvers run through ``problem.solve``. Raises
     cvxpy's SolverError where ``problem.solve`` would.
     """
     if solver != cp.CLARABEL:
@@ -144,7 +144,7 @@ def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> f
 
 
 def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
-    """Solve, retrying with relaxed Clarabel settings and then SCS (SPEC §13).
+    """Solve, retrying with relaxed Clarabel settings and then SCS (docs/decisions.md, "Numerics and solver").
 
     Returns (status, summed solver time, ok, solver name). Never raises on a
     solver failure (SolverError, a numerical error, a solver panic, a status
@@ -184,7 +184,7 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
 
 
 def elastic_rate_parameters() -> dict:
-    """Parameters of the elastic rate terms: varpi_3, the slack price, R_min and R_max (SPEC §6)."""
+    """Parameters of the elastic rate terms: varpi_3, the slack price, R_min and R_max (docs/model.md, "Constraints")."""
     return {"w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
             "r_min": cp.Parameter(), "r_max": cp.Parameter()}
 

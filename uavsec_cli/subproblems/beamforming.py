@@ -1,8 +1,8 @@
-"""P5.2: transmit beamforming for fixed trajectory and AN (eq. 47–55, SPEC §7).
+"""P5.2: transmit beamforming for fixed trajectory and AN (eq. 47–56; docs/model.md).
 
 Per horizon slot j an SDP in the lifted beams W_{j,k} >= 0. With
 T_k = sum_r Tr(H_k W_r) + Tr(H_k M) + 1 and I_k = T_k - Tr(H_k W_k)
-(channels divided by the noise power, SPEC §1):
+(channels divided by the noise power; docs/decisions.md, "Numerics"):
 
     R_k   >= log2 T_k - [log2 I_k^n + (I_k - I_k^n)/(I_k^n ln2)]
     C_e,k <= log2 E_k^n + (E_k - E_k^n)/(E_k^n ln2) - log2 F,

@@ -1,7 +1,7 @@
-"""P4: the trajectory for fixed beams and AN, by SCA (eq. 24–46, SPEC §7).
+"""P4: the trajectory for fixed beams and AN, by SCA (eq. 22–46; docs/model.md).
 
 Decision variables: the horizon's velocities v_j [m/s] and positions [km].
-Steering vectors are frozen at the current iterate (SPEC §7 Decision), so with
+Steering vectors are frozen at the current iterate (docs/decisions.md, "P4's rate model"), so with
 u = |q - q_k|^2 the rate is R_k = F_A(u) - F_B(u),
 F_X(u) = log2(1 + X gamma u^(-alpha/2)) (noise-normalised, u in km^2), and
 
@@ -9,7 +9,7 @@ F_X(u) = log2(1 + X gamma u^(-alpha/2)) (noise-normalised, u in km^2), and
     C_e,k <= F_A(e^s') - F_B(u^n) - F_B'(u^n)(u - u^n),   s' <= ln L_e(q)
 
 with L the tangent of |q - q_k|^2 at q^n, F_X(e^s) a log-sum-exp in s, and the
-propulsion power replaced by its upper bound P_ub (SPEC §3). The rates of slot
+propulsion power replaced by its upper bound P_ub (Lemma 1). The rates of slot
 0 are fixed by the measured position and do not appear.
 """
 

@@ -1,9 +1,9 @@
 """P5, method "vector": transmit beamforming in the beam vectors w_k themselves.
 
-The same objective and constraints as P5.2 (SPEC §6–7), but optimised over
+The same objective and constraints as P5.2 (docs/model.md), but optimised over
 w_k in C^N instead of the lifted W_k = w_k w_k^H: no SDP and no rank penalty
 (the beams are rank one by construction). Channels are divided by the noise
-power (SPEC §1), so the noise is 1. Let a_k = h_k^H w_k, the interference plus
+power, so the noise is 1. Let a_k = h_k^H w_k, the interference plus
 noise I_k = sum_{r != k} |h_k^H w_r|^2 + |h_k^H m|^2 + 1 (a convex quadratic
 in w), x_k = |a_k|^2 / I_k the SINR and R_k = log2(1 + x_k).
 
@@ -34,14 +34,14 @@ quadratic-over-linear |a|^2/I at (a^n, I^n),
 Also a valid global bound, tight at w^n, but it grows only like
 log2(1 + (2t - 1) x^n) in the own beam and is -inf once the interference
 exceeds I^n (1 + 2x^n)/x^n (about 2 I^n): measured on the quickstart it ends
-3 % below the SDP's mean secrecy, against 0.3 % for "log_sinr" (README).
+3 % below the SDP's mean secrecy, against 0.3 % for "log_sinr" (docs/decisions.md).
 
 All bounds are global and tight at w^n. The variables are real: x_j = [Re w; Im w]
 (2N x K), so cvxpy does no complex unpacking per solve, and a complex row r
 acts through the real 2 x 2N matrix [[Re r, -Im r], [Im r, Re r]]. Every
 tangent coefficient is folded into a Parameter row (e.g. c |h^H w|^2 =
 |sqrt(c) h^H w|^2), so parameters only multiply the variables linearly, inside
-parameter-free atoms (DPP, SPEC §13); one Parameter per kind holds all slots.
+parameter-free atoms (DPP); one Parameter per kind holds all slots.
 """
 
 from __future__ import annotations

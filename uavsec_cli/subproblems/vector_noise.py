@@ -1,7 +1,7 @@
 """P6, method "vector": artificial noise in the AN vector m itself.
 
-The same objective and constraints as P6.1 (SPEC §6–7), over m in C^N instead
-of the lifted M = m m^H. Channels are divided by the noise power (SPEC §1).
+The same objective and constraints as P6.1 (docs/model.md), over m in C^N instead
+of the lifted M = m m^H. Channels are divided by the noise power.
 With the beams fixed, z_k = h_k^H m, u = g^H m and
 
     T_k = c_k + |z_k|^2,  I_k = d_k + |z_k|^2,  E_k = e_k + 1 + |u|^2,  F = 1 + |u|^2
@@ -31,7 +31,7 @@ exact, sits on it.
 The variable is real, [Re m; Im m] (2N), as in the vector P5; tangent
 coefficients are folded into real Parameter rows (e.g. invI |h^H m|^2 =
 |sqrt(invI) h^H m|^2), so parameters only multiply m linearly inside
-parameter-free atoms (DPP, SPEC §13).
+parameter-free atoms (DPP).
 """
 
 from __future__ import annotations
