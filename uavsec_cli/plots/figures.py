@@ -142,11 +142,6 @@ def _footer_text(results: ResultSet, extra: str = "") -> str:
     return " · ".join(parts)
 
 
-def _footer(fig: Figure, results: ResultSet, extra: str = "") -> None:
-    """A small grey line at the bottom of a figure without a legend strip."""
-    fig.supxlabel(_footer_text(results, extra), x=0.005, ha="left", fontsize=7.5, color="0.45")
-
-
 LEGEND_ROW_IN = 0.25  # height of one legend row [inch]
 MARKER_COUNT = 5  # users, eavesdropper, start, goal, tolerance
 

@@ -49,10 +49,11 @@ from .figures import (
     style,
 )
 
-MAX_SERIES = 10  # more than this many curves per panel are not readable; the rest are listed as left out
+MAX_SERIES = 9  # more than this many curves per panel are not readable; the rest are listed as left out
 NOT_ARRIVED_COLOUR = "crimson"  # rings on the sweep panels
 NOT_ARRIVED_MARKER = "s"  # a black square ends a path that did not arrive (the eavesdropper is a red x)
-SERIES_COLOURS = matplotlib.colormaps["tab10"].colors
+# tab10 without its red, which marks the eavesdropper on the maps.
+SERIES_COLOURS = tuple(c for i, c in enumerate(matplotlib.colormaps["tab10"].colors) if i != 3)
 
 # Case metrics drawn against the swept keys: (cases column, axis label).
 METRICS = (
@@ -243,8 +244,12 @@ def time_series(results: ResultSet) -> Figure:
         _draw_band(ax_tx, *_per_seed(results, g.case_ids, column(slots, "p_an_w")), c, ls=":", lw=0.7 * lw)
         _draw_band(ax_fly, *_per_seed(results, g.case_ids, column(slots, "p_fly_w")), c, lw=lw)
     sc = results.scenario
-    r_min, r_max = sc.limits.r_min_bps_hz, sc.limits.r_max_bps_hz
-    swept = set(results.swept_keys)
+    # A limit is drawn when every case has the same value of it (swept or not).
+    swept = {k for k, values in sc.sweep if len(set(values)) > 1}
+    fixed = {k: values[0] for k, values in sc.sweep if len(set(values)) == 1}
+    r_min = fixed.get("limits.r_min_bps_hz", sc.limits.r_min_bps_hz)
+    r_max = fixed.get("limits.r_max_bps_hz", sc.limits.r_max_bps_hz)
+    p_tx_max = fixed.get("limits.p_tx_max_w", sc.limits.p_tx_max_w)
     if "limits.r_min_bps_hz" not in swept:
         ax_rate.axhline(r_min, color="0.3", lw=1.0, ls="-.")
         ax_rate.text(0.995, r_min, r"$R_{\min}$", transform=ax_rate.get_yaxis_transform(), ha="right",
@@ -254,8 +259,8 @@ def time_series(results: ResultSet) -> Figure:
         ax_rate.text(0.005, r_max, r"$R_{\max}$", transform=ax_rate.get_yaxis_transform(), ha="left",
                      va="bottom", fontsize=8, color="0.3")
     if "limits.p_tx_max_w" not in swept:
-        ax_tx.axhline(sc.limits.p_tx_max_w, color="0.3", lw=1.0, ls="-.")
-        ax_tx.text(0.995, sc.limits.p_tx_max_w, "transmit budget", transform=ax_tx.get_yaxis_transform(),
+        ax_tx.axhline(p_tx_max, color="0.3", lw=1.0, ls="-.")
+        ax_tx.text(0.995, p_tx_max, "transmit budget", transform=ax_tx.get_yaxis_transform(),
                    ha="right", va="bottom", fontsize=8, color="0.3")
     ax_sec.set_title("Sum secrecy rate per slot")
     ax_sec.set_ylabel(r"$\sum_k [R_k - C_{e,k}]^+$ [bps/Hz]")
@@ -292,15 +297,15 @@ def sweep(results: ResultSet) -> Figure:
     In the column of a swept key, one curve per combination of the method and
     the other swept keys; each column has its own legend below it.
     """
-    x_keys = results.swept_keys
-    frame = results.with_keys(["method", *x_keys])
+    x_keys = varied_keys(results)
+    frame = results.with_keys(["method", *results.swept_keys])
     frame["arrived"] = frame["reached_goal"].astype(float)
     metrics = [(m, label) for m, label in METRICS if m in frame.columns]
     columns = [_sweep_column(frame, x_key, x_keys) for x_key in x_keys]
     rows = max(min(len(c), MAX_SERIES) + (len(c) > MAX_SERIES) for c in columns) + 1  # + the title
     strip_h = rows * LEGEND_ROW_IN + 0.45
     height = 2.3 * len(metrics)
-    fig = _new_figure(4.8 * len(x_keys) + 1.2, height + strip_h)
+    fig = _new_figure(max(9.0, 4.8 * len(x_keys) + 1.2), height + strip_h)
     main, strip = fig.subfigures(2, 1, height_ratios=[height, strip_h])
     axes = main.subplots(len(metrics), len(x_keys), squeeze=False, sharex="col")
     legends = strip.subfigures(1, len(x_keys), squeeze=False)[0] if len(x_keys) > 1 else [strip]
@@ -358,6 +363,11 @@ def sweep(results: ResultSet) -> Figure:
     return fig
 
 
+def varied_keys(results: ResultSet) -> list[str]:
+    """The swept keys that take more than one value (a one-value axis has nothing to plot against)."""
+    return [key for key, values in results.scenario.sweep if len(set(values)) > 1]
+
+
 def _sweep_column(frame, x_key: str, x_keys: Sequence[str]) -> list[tuple[str, object]]:
     """The curves of one swept key's column: (label, cases), one per value of the other keys."""
     others = ["method", *(k for k in x_keys if k != x_key)]
@@ -375,10 +385,10 @@ def _sweep_column(frame, x_key: str, x_keys: Sequence[str]) -> list[tuple[str, o
 
 
 def draw_report(results: ResultSet) -> dict[str, Figure]:
-    """The report's figures by name; ``sweep`` only when the scenario sweeps a key."""
+    """The report's figures by name; ``sweep`` only when the scenario sweeps a key over several values."""
     with style():
         figs = {"trajectories": trajectories(results), "time_series": time_series(results)}
-        if results.swept_keys:
+        if varied_keys(results):
             figs["sweep"] = sweep(results)
     return figs
 
