@@ -242,7 +242,7 @@ def run(
                                                show_default=False)] = None,
     sets: Annotated[list[str] | None, typer.Option(
         "--set", metavar="KEY=VALUE", show_default=False,
-        help="Override one scenario key, e.g. --set mpc.horizon=3 or --set sweep.mpc.horizon=[1,3] "
+        help="Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
              "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`). The results still "
              "go to OUT/<name>/, replacing cases the changed scenario no longer has: add "
              "--set name=NEW to keep them apart.")] = None,
