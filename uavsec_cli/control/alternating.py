@@ -26,7 +26,7 @@ METHOD_CLASSES = {
 
 @dataclass
 class Subproblems:
-    """The three compiled problems of one shape (K, N, H, distance form) and method."""
+    """The three compiled problems of one shape (K, N, H, P4's forms) and method."""
 
     trajectory: TrajectoryProblem
     beamforming: Subproblem
@@ -37,9 +37,10 @@ def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str 
     """Compiled problems for this shape and solver method, built once per process (SPEC §13)."""
     if method not in METHOD_CLASSES:
         raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
-    key = (data.K, data.N, slots, data.distance_form, reuse, method)
+    descent = data.propulsion.descent_power
+    key = (data.K, data.N, slots, data.distance_form, data.power_bound, descent, reuse, method)
     if key not in _CACHE:
-        shape = dict(distance_form=data.distance_form)
+        shape = dict(distance_form=data.distance_form, power_bound=data.power_bound, descent_power=descent)
         beams, noise = METHOD_CLASSES[method]
         _CACHE[key] = Subproblems(
             TrajectoryProblem(data.K, data.N, slots, reuse=reuse, **shape),

@@ -46,6 +46,8 @@ class CaseData:
     inner_iterations: int  # tau
     rank1_penalty: float  # delta
     slack_penalty: float
+    p4_slack_scale: float  # P4's slack price is slack_penalty * this
+    power_bound: str  # P4's induced-power bound: "slack" | "tangent"
     goal_tolerance_m: float
     max_slots: int
 
@@ -109,6 +111,7 @@ def case_data(scenario: Scenario) -> CaseData:
             air_density=s.uav.air_density,
             rotor_area_m2=s.uav.rotor_area_m2,
             profile_drag=s.uav.profile_drag,
+            descent_power=s.uav.descent_power,
         ),
         motion=MotionLimits(
             slot_s=s.limits.slot_s,
@@ -132,6 +135,8 @@ def case_data(scenario: Scenario) -> CaseData:
         inner_iterations=s.mpc.inner_iterations,
         rank1_penalty=s.mpc.rank1_penalty,
         slack_penalty=s.mpc.slack_penalty,
+        p4_slack_scale=s.mpc.p4_slack_scale,
+        power_bound=s.mpc.power_bound,
         goal_tolerance_m=s.mpc.goal_tolerance_m,
         max_slots=s.mpc.max_slots,
     )

@@ -28,6 +28,8 @@ DISTANCE_FORMS = ("linear", "squared")
 DISTURBANCE_MODELS = ("none", "gaussian", "wind")
 FORECASTS = ("none", "mean", "exact")
 SOLVER_METHODS = ("sdp", "vector")
+POWER_BOUNDS = ("slack", "tangent")
+DESCENT_POWERS = ("signed", "clipped")
 
 
 def key(
@@ -84,6 +86,9 @@ class UAV:
     air_density: float = key(1.225, unit="kg/m^3", gt=0, doc="rho, air density (Table I)")
     rotor_area_m2: float = key(1.0, unit="m^2", gt=0, doc="S, rotor disc area (Table I)")
     profile_drag: float = key(0.08, ge=0, doc="zeta, profile drag coefficient (Table I)")
+    descent_power: str = key("signed", choices=DESCENT_POWERS,
+                             doc='climb term of eq. 7: "signed" W v_z (negative in descents, the paper) '
+                                 'or "clipped" W max(0, v_z) (a descent recovers no power)')
 
 
 @dataclass(frozen=True)
@@ -152,6 +157,12 @@ class MPC:
     rank1_penalty: float = key(0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 53-55)")
     slack_penalty: float = key(10.0, ge=0,
                                doc="price per bps/Hz of violating a rate constraint (elastic constraints)")
+    p4_slack_scale: float = key(0.1, ge=0,
+                                doc="P4 prices its rate slacks at slack_penalty times this "
+                                    "(1 is the paper; P5.2, P6.1 and Phi keep slack_penalty)")
+    power_bound: str = key("slack", choices=POWER_BOUNDS,
+                           doc='P4\'s bound of the induced power: "slack" (slack variable y, valid at every '
+                               'velocity) or "tangent" (tangent of g(v_h), Lemma 1)')
 
 
 @dataclass(frozen=True)

@@ -184,7 +184,11 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
 
 
 def elastic_rate_parameters() -> dict:
-    """Parameters of the elastic rate terms: varpi_3, the slack price, R_min and R_max (SPEC §6)."""
+    """Parameters of the elastic rate terms: varpi_3, the slack price, R_min and R_max.
+
+    The slack price is ``mpc.slack_penalty`` in P5.2 and P6.1 and
+    ``slack_penalty * mpc.p4_slack_scale`` in P4 (:func:`set_elastic_rate_parameters`).
+    """
     return {"w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
             "r_min": cp.Parameter(), "r_max": cp.Parameter()}
 
@@ -199,10 +203,16 @@ def elastic_rate_terms(Rv, Cv, sr, sc, p: dict):
     return cons, p["w_sec"] * cp.sum(Cv - Rv) + p["slack"] * cp.sum(sr + sc)
 
 
-def set_elastic_rate_parameters(p: dict, data) -> None:
-    """Values of :func:`elastic_rate_parameters` from the case."""
+def set_elastic_rate_parameters(p: dict, data, slack_scale: float = 1.0) -> None:
+    """Values of :func:`elastic_rate_parameters` from the case; the slack price times ``slack_scale``.
+
+    P4 passes ``mpc.p4_slack_scale``: with the beams frozen it would otherwise
+    price crossing a binding rate constraint (which the next P5.2 removes by
+    re-pointing the beams) as a full violation, and hold the UAV short of the
+    goal. A scale of 1 is the paper's single price.
+    """
     p["w_sec"].value = data.w_secrecy
-    p["slack"].value = data.slack_penalty
+    p["slack"].value = data.slack_penalty * slack_scale
     p["r_min"].value = data.r_min
     p["r_max"].value = data.r_max
 

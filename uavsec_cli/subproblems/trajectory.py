@@ -9,8 +9,18 @@ F_X(u) = log2(1 + X gamma u^(-alpha/2)) (noise-normalised, u in km^2), and
     C_e,k <= F_A(e^s') - F_B(u^n) - F_B'(u^n)(u - u^n),   s' <= ln L_e(q)
 
 with L the tangent of |q - q_k|^2 at q^n, F_X(e^s) a log-sum-exp in s, and the
-propulsion power replaced by its upper bound P_ub (SPEC §3). The rates of slot
-0 are fixed by the measured position and do not appear.
+propulsion power replaced by an upper bound P_ub (``mpc.power_bound``):
+
+- "tangent": P_i <= c1 tau^(-1/2), tau <= the tangent of g(v_h) at v_h^n
+  (Lemma 1). Infeasible wherever that tangent is not positive, so one step
+  keeps each velocity in a half-plane around v^n: it cannot stop or reverse.
+- "slack" (default): P_i <= P_i0 y, y >= 0, y^-2 <= 2 y^n y - (y^n)^2
+  + (2 v_h^n . v_h - |v_h^n|^2) / V_h^2 (Zeng, Xu and Zhang's slack form):
+  feasible at every velocity, >= P everywhere and exact at v^n.
+
+The climb term is W v_z, or W max(0, v_z) with ``uav.descent_power =
+"clipped"``. The rate slacks are priced at ``slack_penalty * p4_slack_scale``.
+The rates of slot 0 are fixed by the measured position and do not appear.
 """
 
 from __future__ import annotations
@@ -20,7 +30,7 @@ import numpy as np
 
 from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
-from ..model.power import g_tangent_at
+from ..model.power import g_tangent_at, slack_bound_terms
 from ..model.rates import received_power
 from .base import (ATTEMPTS_1E6, LN2, Subproblem, elastic_rate_parameters, elastic_rate_terms,
                    set_elastic_rate_parameters)
@@ -48,7 +58,11 @@ def _f(X, gamma, u, alpha, ln_gamma):
 
 
 class TrajectoryProblem(Subproblem):
-    """P4 over the horizon; shape key adds the distance form ("linear" | "squared")."""
+    """P4 over the horizon.
+
+    Shape keys: ``distance_form`` ("linear" | "squared"), ``power_bound``
+    ("tangent" | "slack") and ``descent_power`` ("signed" | "clipped").
+    """
 
     stage = "P4"
     attempts = ATTEMPTS_1E6
@@ -57,29 +71,41 @@ class TrajectoryProblem(Subproblem):
         K, H = self.K, self.H
         S = H - 1  # horizon slots whose rates depend on the trajectory
         squared = self.shape.get("distance_form", "linear") == "squared"
+        slack_form = self.shape.get("power_bound", "tangent") == "slack"
+        clipped = self.shape.get("descent_power", "signed") == "clipped"
         self.v = cp.Variable((H, 3))  # [SPEED m/s]
         self.pos = cp.Variable((H, 3))  # q_1 .. q_H [km]
         err = cp.Variable((H, 3))  # q_{j+1} - q_B [km]
-        tau = cp.Variable(H, pos=True)  # epigraph of g's tangent (Lemma 1)
+        if slack_form:
+            y = cp.Variable(H, nonneg=True)  # induced power / P_i0 (Zeng-Xu-Zhang slack)
+        else:
+            tau = cp.Variable(H, pos=True)  # epigraph of g's tangent (Lemma 1)
         fly = cp.Variable(H)  # P_ub(v_j) / P_hover
         p = self.par = {
             "q0": cp.Parameter(3), "goal": cp.Parameter(3), "v_prev": cp.Parameter(3),
             "tc": cp.Parameter(nonneg=True),  # km travelled per slot at one velocity unit
             "v_max": cp.Parameter(nonneg=True), "u_max": cp.Parameter(nonneg=True),
             "dv_max": cp.Parameter(nonneg=True), "z_min": cp.Parameter(), "z_max": cp.Parameter(),
-            "g0": cp.Parameter(H), "g1": cp.Parameter((H, 2)),  # tau <= g0 + g1 . v_h
             "c_ind": cp.Parameter(nonneg=True), "c_climb": cp.Parameter(nonneg=True),
             "c_drag": cp.Parameter(nonneg=True), "fly_cap": cp.Parameter(H),
             "w_dist": cp.Parameter(nonneg=True), "w_fly": cp.Parameter(nonneg=True),
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
+        if slack_form:  # y^-2 <= y2n y + y1 . v_h + y0 (slack_bound_terms)
+            p.update({"y2n": cp.Parameter(H, nonneg=True), "y1": cp.Parameter((H, 2)),
+                      "y0": cp.Parameter(H)})
+            induced_bound = [cp.power(y, -2) <= cp.multiply(p["y2n"], y) + p["y0"]
+                             + cp.sum(cp.multiply(p["y1"], self.v[:, :2]), axis=1)]
+        else:
+            p.update({"g0": cp.Parameter(H), "g1": cp.Parameter((H, 2))})  # tau <= g0 + g1 . v_h
+            induced_bound = [tau <= p["g0"] + cp.sum(cp.multiply(p["g1"], self.v[:, :2]), axis=1)]
         cons = [
             self.pos[0] == p["q0"] + p["tc"] * self.v[0],
             err == self.pos - np.ones((H, 1)) @ cp.reshape(p["goal"], (1, 3), order="C"),
             cp.norm(self.v[0] - p["v_prev"]) <= p["dv_max"],
             self.pos[:, 2] >= p["z_min"], self.pos[:, 2] <= p["z_max"],
             cp.abs(self.v[:, 2]) <= p["u_max"],
-            tau <= p["g0"] + cp.sum(cp.multiply(p["g1"], self.v[:, :2]), axis=1),
+            *induced_bound,
             fly <= p["fly_cap"],
         ]
         for j in range(H):
@@ -87,9 +113,10 @@ class TrajectoryProblem(Subproblem):
                 cons += [self.pos[j] == self.pos[j - 1] + p["tc"] * self.v[j],
                          cp.norm(self.v[j] - self.v[j - 1]) <= p["dv_max"]]
             speed = cp.norm(self.v[j, :2])
+            induced = p["c_ind"] * (y[j] if slack_form else cp.power(tau[j], -0.5))
+            climb = cp.pos(self.v[j, 2]) if clipped else self.v[j, 2]
             cons += [speed <= p["v_max"],
-                     fly[j] >= p["c_ind"] * cp.power(tau[j], -0.5) + p["c_climb"] * self.v[j, 2]
-                     + p["c_drag"] * cp.power(speed, 3)]
+                     fly[j] >= induced + p["c_climb"] * climb + p["c_drag"] * cp.power(speed, 3)]
         dist = cp.sum_squares(err, axis=1) if squared else cp.norm(err, axis=1)
         cost = p["w_dist"] * cp.sum(dist) + p["w_fly"] * cp.sum(fly)
         if S > 0:
@@ -147,11 +174,19 @@ class TrajectoryProblem(Subproblem):
         p["dv_max"].value = m.a_max_mps2 * m.slot_s / SPEED
         p["z_min"].value = m.z_min_m / KM
         p["z_max"].value = m.z_max_m / KM
-        g_n, grad = g_tangent_at(it.v[:, :2], data.propulsion.hover_speed)
-        # tau and g in (SPEED m/s)^2, so the tangent's slope in velocity units is grad / SPEED.
-        p["g0"].value = (g_n - np.sum(grad * it.v[:, :2], axis=1)) / SPEED**2
-        p["g1"].value = grad / SPEED
-        p["c_ind"].value = data.propulsion.induced_coeff / (P_h * SPEED)
+        V_h = data.propulsion.hover_speed
+        if "y2n" in p:  # the slack form; v in SPEED m/s, so the slope is scaled by SPEED
+            y_n, slope, offset = slack_bound_terms(it.v[:, :2], V_h)
+            p["y2n"].value = 2.0 * y_n
+            p["y1"].value = slope * SPEED
+            p["y0"].value = offset
+            p["c_ind"].value = data.propulsion.induced_coeff / (np.sqrt(2.0) * V_h * P_h)
+        else:
+            g_n, grad = g_tangent_at(it.v[:, :2], V_h)
+            # tau and g in (SPEED m/s)^2, so the tangent's slope in velocity units is grad / SPEED.
+            p["g0"].value = (g_n - np.sum(grad * it.v[:, :2], axis=1)) / SPEED**2
+            p["g1"].value = grad / SPEED
+            p["c_ind"].value = data.propulsion.induced_coeff / (P_h * SPEED)
         p["c_climb"].value = data.propulsion.weight_n * SPEED / P_h
         p["c_drag"].value = data.propulsion.drag_coeff * SPEED**3 / P_h
         p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
@@ -159,7 +194,7 @@ class TrajectoryProblem(Subproblem):
         D = data.flight_distance / KM
         p["w_dist"].value = data.w_distance / (D**2 if data.distance_form == "squared" else D)
         p["w_fly"].value = data.w_flight
-        set_elastic_rate_parameters(p, data)
+        set_elastic_rate_parameters(p, data, slack_scale=data.p4_slack_scale)
         if H > 1:
             self._set_rates(it, data)
 
