@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import pytest
 import runner_doubles as doubles
@@ -46,6 +47,14 @@ def invoke(*args):
     return cli.invoke(app, [str(a) for a in args])
 
 
+# The double reaches the goal with even seeds only (seeds 0 and 1, two horizons).
+HALF_ARRIVED = r"4 cases: 2 ok and arrived, 2 ok but did not arrive \(\d+(–\d+)? m\)"
+
+
+def summary_line(result) -> str:
+    return result.stdout.rstrip().splitlines()[-1]
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_run_stores_results_and_prints_a_summary(tmp_path, scenario_file, use_case_fn, workers):
     out = tmp_path / "results"
@@ -58,10 +67,10 @@ def test_run_stores_results_and_prints_a_summary(tmp_path, scenario_file, use_ca
     for case in cases:
         assert case.case_id in result.stdout
     assert "horizon" in result.stdout and f"results in {root}\n" in result.stdout
-    assert result.stdout.rstrip().endswith("4 cases: 4 ok")
+    assert re.fullmatch(HALF_ARRIVED, summary_line(result)), summary_line(result)
     again = invoke("run", scenario_file, "--out", out, "--workers", workers)
     assert again.exit_code == 0
-    assert again.stdout.rstrip().endswith("4 cases: 4 ok (4 marked * were stored by an earlier run)")
+    assert re.fullmatch(HALF_ARRIVED + r" \(4 marked \* were stored by an earlier run\)", summary_line(again))
 
 
 def test_bad_scenario_exits_2_and_writes_nothing(tmp_path, use_case_fn):
@@ -128,7 +137,8 @@ def test_failed_cases_are_flagged(tmp_path, scenario_file, use_case_fn):
     use_case_fn(doubles.failing_case)
     result = invoke("run", scenario_file, "--out", tmp_path / "results", "--workers", 1)
     assert result.exit_code == 0
-    assert "failed" in result.stdout and result.stdout.rstrip().endswith("4 cases: 2 failed, 2 ok")
+    assert "failed" in result.stdout
+    assert summary_line(result) == "4 cases: 2 ok and arrived, 2 failed"  # the double fails odd seeds
 
 
 def test_show_prints_the_cases_table(tmp_path, scenario_file, use_case_fn):
@@ -138,7 +148,7 @@ def test_show_prints_the_cases_table(tmp_path, scenario_file, use_case_fn):
     assert result.exit_code == 0, result.output
     for case in expand_cases(load_scenario(scenario_file)):
         assert case.case_id in result.stdout
-    assert result.stdout.rstrip().endswith("4 cases: 4 ok")
+    assert re.fullmatch(HALF_ARRIVED, summary_line(result)), summary_line(result)
 
 
 @pytest.mark.parametrize("make", ["missing", "plain"])
@@ -149,3 +159,29 @@ def test_show_rejects_a_non_results_folder(tmp_path, make):
     result = invoke("show", target)
     assert result.exit_code == 2
     assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("rows, line", [
+    ([("ok", True, 3.0)] * 3 + [("ok", False, 161.2)], "4 cases: 3 ok and arrived, 1 ok but did not arrive (161 m)"),
+    ([("ok", False, 47.0), ("ok", False, 187.4), ("infeasible", True, 1.0), ("failed", False, 900.0)],
+     "4 cases: 2 ok but did not arrive (47–187 m), 1 infeasible and arrived, 1 failed"),
+    ([("infeasible", False, 80.0)], "1 case: 1 infeasible and did not arrive (80 m)"),
+    ([], "0 cases"),
+])
+def test_summary_line_reports_arrival_beside_the_status(rows, line):
+    assert cli_run.status_counts([dict(status=s, reached_goal=a, final_distance_m=d) for s, a, d in rows]) == line
+
+
+def test_run_and_show_report_a_flight_that_did_not_arrive(tmp_path, scenario_file, use_case_fn):
+    """The status says the solves were fine; arrival, with the miss, is reported beside it."""
+    out = tmp_path / "results"
+    ran = invoke("run", scenario_file, "--out", out, "--workers", 1)
+    shown = invoke("show", out / "small")
+    for result in (ran, shown):
+        assert result.exit_code == 0, result.output
+        assert "ok but did not arrive" in summary_line(result)
+    cases = store.read_table(out / "small", "cases")
+    missed = cases[~cases.reached_goal].final_distance_m
+    assert f"{missed.min():.0f}" in summary_line(shown) and f"{missed.max():.0f}" in summary_line(shown)
+    header = "".join(ran.stdout.splitlines()[:6])
+    assert "arrived" in header

@@ -8,6 +8,7 @@ users, two antennas, horizon 1, a few slots.
 from __future__ import annotations
 
 import math
+import re
 
 import cvxpy as cp
 import numpy as np
@@ -283,7 +284,7 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
     assert not store.log_path(root, second).exists() or "Traceback" not in store.log_path(root, second).read_text()
     assert store.read_manifest(root)["cases"][first]["status"] == "failed"
     summary = result.stdout.rstrip().splitlines()[-1]
-    assert summary in ("2 cases: 1 failed, 1 ok", "2 cases: 1 failed, 1 infeasible")
+    assert re.fullmatch(r"2 cases: 1 (ok but|infeasible and) did not arrive \(\d+ m\), 1 failed", summary), summary
     assert_exact_recompute(t, scenario)  # the slot flown before the crash is stored, and exact
 
 

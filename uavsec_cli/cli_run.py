@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import re
 import traceback
-from collections import Counter
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, NoReturn
@@ -19,6 +18,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
+
+from uavsec_cli.records import STATUS_FAILED
 
 EXIT_INTERNAL = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
@@ -84,24 +85,59 @@ def status_text(status: str) -> Text:
     return Text(str(status), style=STATUS_STYLES.get(status, "bold red"))
 
 
-def status_counts(statuses: Sequence[str]) -> str:
-    """E.g. "6 cases: 5 ok, 1 failed"."""
-    counts = Counter(statuses)
-    parts = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-    n = len(statuses)
-    return f"{n} case{'s' if n != 1 else ''}" + (f": {parts}" if parts else "")
+def arrival_text(arrived) -> Text:
+    """Whether a case reached the goal, "yes" or "no"; "no" stands out."""
+    return Text(format_cell(arrived), style="" if arrived or arrived is None else "bold yellow")
+
+
+def _metres(distances: Sequence[float]) -> str:
+    """"161 m", or "47–187 m" for several final distances."""
+    lo, hi = min(distances), max(distances)
+    return f"{lo:.0f} m" if f"{lo:.0f}" == f"{hi:.0f}" else f"{lo:.0f}–{hi:.0f} m"
+
+
+def status_counts(rows: Sequence[Mapping]) -> str:
+    """E.g. "4 cases: 3 ok and arrived, 1 ok but did not arrive (161 m)".
+
+    ``rows`` are cases rows (``status``, ``reached_goal``, ``final_distance_m``).
+    A case's status says whether its solves and constraints were fine; whether
+    it reached the goal is reported beside it, with how far short the others
+    ended. A failed case is counted as failed only.
+    """
+    groups: dict[tuple[str, bool | None], list[float]] = {}
+    for row in rows:
+        status = str(row["status"])
+        arrived = None if status == STATUS_FAILED else bool(row.get("reached_goal"))
+        distance = row.get("final_distance_m")
+        groups.setdefault((status, arrived), []).append(
+            float(distance) if distance is not None else math.nan)
+    order = {status: i for i, status in enumerate(STATUS_STYLES)}
+    parts = []
+    for (status, arrived), distances in sorted(groups.items(), key=lambda g: (
+            order.get(g[0][0], len(order)), g[0][0], not g[0][1])):
+        n = len(distances)
+        if arrived is None:
+            parts.append(f"{n} {status}")
+        elif arrived:
+            parts.append(f"{n} {status} and arrived")
+        else:
+            known = [d for d in distances if not math.isnan(d)]
+            short = f" ({_metres(known)})" if known else ""
+            parts.append(f"{n} {status} {'but' if status == 'ok' else 'and'} did not arrive{short}")
+    n = len(rows)
+    return f"{n} case{'s' if n != 1 else ''}" + (f": {', '.join(parts)}" if parts else "")
 
 
 # --------------------------------------------------------------------------- run
 
 
 LABELS = {  # readable headers, units in brackets
-    "n_slots": "slots", "reached_goal": "goal", "final_distance_m": "final dist [m]",
+    "n_slots": "slots", "reached_goal": "arrived", "final_distance_m": "final dist [m]",
     "mean_secrecy_bps_hz": "mean secrecy [bps/Hz]", "mean_total_power_w": "mean total power [W]",
     "mean_transmit_power_w": "mean tx power [W]", "energy_j": "energy [J]",
     "wall_s": "wall [s]", "solver_s": "solver [s]",
 }
-SUMMARY_METRICS = ("n_slots", "reached_goal", "final_distance_m", "mean_secrecy_bps_hz",
+SUMMARY_METRICS = ("n_slots", "final_distance_m", "mean_secrecy_bps_hz",
                    "mean_transmit_power_w", "wall_s")
 UNBROKEN = ("case_id", "method", "status")  # never wrapped
 
@@ -139,14 +175,14 @@ def summary_table(rows: Sequence[Mapping], title: str | None = None) -> Table:
     Cases stored by an earlier run are marked with ``*`` after their id.
     """
     swept_keys = list(rows[0]["swept"]) if rows else []
-    names = ["case_id", "method", "seed", *swept_keys, "status", *SUMMARY_METRICS]
-    numeric = [False, False, True, *[True] * len(swept_keys), False, *[True] * len(SUMMARY_METRICS)]
+    names = ["case_id", "method", "seed", *swept_keys, "status", "reached_goal", *SUMMARY_METRICS]
+    numeric = [False, False, True, *[True] * len(swept_keys), False, False, *[True] * len(SUMMARY_METRICS)]
     cells = []
     for row in rows:
         case_id = row["case_id"] + ("*" if row.get("resumed") else "")
         line = [Text(case_id), Text(row["method"]), Text(str(row["seed"]))]
         line += [Text(format_cell(row["swept"].get(key))) for key in swept_keys]
-        line.append(status_text(row["status"]))
+        line += [status_text(row["status"]), arrival_text(row["reached_goal"])]
         line += [Text(format_cell(row[name])) for name in SUMMARY_METRICS]
         cells.append(line)
     return build_table(title, names, numeric, cells)
@@ -290,7 +326,7 @@ def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "
         where = f"traceback in {log}" if log else "could not write the traceback log"
         _fail_internal(f"internal failure: {type(exc).__name__}: {exc} ({where})")
     print_table(summary_table(rows, title=scenario_obj.name))
-    line = status_counts([r["status"] for r in rows])
+    line = status_counts(rows)
     resumed = sum(bool(r.get("resumed")) for r in rows)
     if resumed:
         line += f" ({resumed} marked * were stored by an earlier run)"
@@ -305,8 +341,9 @@ def _cases_table(frame, title: str) -> Table:
     """A rich table of the stored ``cases`` rows, every column."""
     names = list(frame.columns)
     numeric = [frame[name].dtype.kind in "fiub" for name in names]
-    cells = [[status_text(v) if k == "status" else Text(format_cell(_plain(v)))
-              for k, v in record.items()] for record in frame.to_dict("records")]
+    styled = {"status": status_text, "reached_goal": arrival_text}
+    cells = [[styled.get(k, lambda x: Text(format_cell(x)))(_plain(v)) for k, v in record.items()]
+             for record in frame.to_dict("records")]
     return build_table(title, names, numeric, cells)
 
 
@@ -337,7 +374,7 @@ def show(
     manifest = store.read_manifest(results_dir) or {}
     frame = _in_run_order(store.read_table(results_dir, "cases"), manifest)
     print_table(_cases_table(frame, title=str(results_dir)))
-    line = status_counts(list(frame["status"]))
+    line = status_counts(frame.to_dict("records"))
     expected = manifest.get("n_cases")
     if expected is not None and expected != len(frame):
         line += f" (of {expected} in the scenario; run it again to complete)"
