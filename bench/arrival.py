@@ -171,7 +171,7 @@ def summary_rows(flights: dict[str, list[dict]]) -> list[list]:
 
 def arrival(out: list[str], quick: bool = False) -> dict[str, list[dict]]:
     """Fly the suite, append its tables to ``out``, return the flights per method."""
-    scenarios = arrival_scenarios(8 if quick else 24)
+    scenarios = arrival_scenarios(8 if quick else 20)
     flights: dict[str, list[dict]] = {label: [] for label, _, _ in VARIANTS}
     detail = []
     for sc in scenarios:
@@ -213,7 +213,7 @@ def replace_section(path: Path, text: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="8 scenarios instead of 24")
+    parser.add_argument("--quick", action="store_true", help="8 scenarios instead of 20")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results.md")
     args = parser.parse_args()
     out: list[str] = []

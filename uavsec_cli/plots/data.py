@@ -118,6 +118,7 @@ class Trajectory:
     case_id: str
     t_s: np.ndarray  # (n+1,) time of each point [s]
     q_m: np.ndarray  # (n+1, 3) positions [m]
+    arrived: bool = True  # cases.reached_goal: the flight ended within the goal tolerance
 
     @property
     def end(self) -> np.ndarray:
@@ -125,7 +126,8 @@ class Trajectory:
         return self.q_m[-1]
 
 
-def trajectory_from_slots(case_id: str, slots: pd.DataFrame, slot_s: float) -> Trajectory | None:
+def trajectory_from_slots(case_id: str, slots: pd.DataFrame, slot_s: float,
+                          arrived: bool = True) -> Trajectory | None:
     """q(i) of every slot plus q(n) = q(n-1) + v(n-1) t_c + d(n-1); None without slots."""
     if slots.empty:
         return None
@@ -135,7 +137,7 @@ def trajectory_from_slots(case_id: str, slots: pd.DataFrame, slot_s: float) -> T
     d = slots[["dx_m", "dy_m", "dz_m"]].to_numpy(float)
     t = slots["t_s"].to_numpy(float)
     end = q[-1] + v[-1] * slot_s + d[-1]
-    return Trajectory(case_id, np.append(t, t[-1] + slot_s), np.vstack([q, end]))
+    return Trajectory(case_id, np.append(t, t[-1] + slot_s), np.vstack([q, end]), bool(arrived))
 
 
 def stack_trajectories(trajectories: Sequence[Trajectory], slot_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -236,9 +238,15 @@ class ResultSet:
         """t_c of one case [s]."""
         return float(self.case_scenario(case_id).limits.slot_s)
 
+    def arrived(self, case_id: str) -> bool:
+        """``cases.reached_goal`` of one case (True if the case is not stored)."""
+        row = self.cases[self.cases["case_id"] == case_id]
+        return bool(row["reached_goal"].iloc[0]) if len(row) else True
+
     def trajectory(self, case_id: str) -> Trajectory | None:
-        """The flown path of one case (see :func:`trajectory_from_slots`)."""
-        return trajectory_from_slots(case_id, self.slots_of(case_id), self.slot_s(case_id))
+        """The flown path of one case (see :func:`trajectory_from_slots`), with its arrival."""
+        return trajectory_from_slots(case_id, self.slots_of(case_id), self.slot_s(case_id),
+                                     self.arrived(case_id))
 
     def iterations_at(self, case_id: str, slot: int = 0) -> pd.DataFrame:
         """The inner iterations of one case at one slot, in order, with a ``step`` column.

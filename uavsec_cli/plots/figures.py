@@ -60,6 +60,7 @@ FORECAST_COLOURS = {"none": "#f4a261", "mean": "#e76f51", "exact": "#9c4a00"}  #
 METHOD_ORDER = ("bcd", "offline_mpc", "online_mpc")
 METHOD_STYLES = {"online_mpc": ("-", 3.4), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
 FIG2_MAX_CURVES = 8
+MISSED = dict(marker="X", ms=11, mfc="crimson", mec="k", mew=0.8)  # end of a flight that did not arrive
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
                "P5": "after P5.2 (beamforming)", "P6": "after P6.1 (AN)"}
@@ -274,6 +275,11 @@ class Series:
     def several(self) -> bool:
         return len(self.trajectories) > 1
 
+    @property
+    def missed(self) -> list[Trajectory]:
+        """The flights of this series that did not reach the goal."""
+        return [tr for tr in self.trajectories if not tr.arrived]
+
     def handle(self) -> Line2D:
         return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, label=self.label)
 
@@ -304,7 +310,28 @@ def _path(ax, s: Series, xi: int, yi: int, with_points: bool = True) -> Line2D:
     (line,) = ax.plot(mean[:, xi], mean[:, yi], color=s.colour, lw=s.lw, ls=s.ls, zorder=4,
                       marker="." if with_points and len(mean) <= 60 else None, ms=4, label=s.label)
     ax.plot(mean[-1, xi], mean[-1, yi], "o", ms=7, mfc="white", mec=s.colour, mew=2, zorder=8)
+    for tr in s.missed:
+        ax.plot(tr.end[xi], tr.end[yi], ls="", zorder=9, **MISSED)
     return line
+
+
+def _missed_handles(series: Sequence[Series]) -> list:
+    """A legend entry for the not-arrived marker, if any flight drawn did not arrive."""
+    missed = [tr for s in series for tr in s.missed]
+    if not missed:
+        return []
+    n = len(missed)
+    return [Line2D([], [], ls="", **MISSED, label=f"did not arrive ({n} flight{'s' if n != 1 else ''})")]
+
+
+def _mark_missed_times(ax, series: Sequence[Series], values) -> None:
+    """The not-arrived marker at the last point of each such flight on a time axis.
+
+    ``values(tr)`` gives one flight's curve (n+1 values, like ``tr.t_s``).
+    """
+    for s in series:
+        for tr in s.missed:
+            ax.plot(tr.t_s[-1], values(tr)[-1], ls="", zorder=9, **MISSED)
 
 
 def _against_time(ax, s: Series, values: np.ndarray) -> Line2D:
@@ -339,6 +366,7 @@ def _profile_t(ax, series: Sequence[Series], geo) -> None:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, q[:, :, 2])
+    _mark_missed_times(ax, series, lambda tr: tr.q_m[:, 2])
     _altitude_limits(ax, geo[5])
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("altitude z [m]")
@@ -354,6 +382,7 @@ def _distance_t(ax, series: Sequence[Series], geo) -> None:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, np.maximum(np.linalg.norm(q - s.goal, axis=2), MIN_LOG_M))
+        _mark_missed_times(ax, [s], lambda tr: np.maximum(np.linalg.norm(tr.q_m - s.goal, axis=1), MIN_LOG_M))
     ax.axhline(tol, color="0.25", ls="--", lw=1.2)
     ax.text(0.01, tol, f"goal tolerance {tol:g} m", transform=ax.get_yaxis_transform(),
             fontsize=8, color="0.3", va="bottom")
@@ -377,6 +406,8 @@ def _final_distance_bars(ax, series: Sequence[Series], geo) -> None:
                 error_kw=dict(lw=1.1, ecolor="0.2"))
         ax.annotate(metres(mean), (max(mean, d.max()), yi), xytext=(4, 0), textcoords="offset points",
                     va="center", fontsize=8.5, fontweight="bold", color="0.15")
+        for tr in s.missed:
+            ax.plot(np.linalg.norm(tr.end - s.goal), yi, ls="", zorder=9, **MISSED)
     ax.axvline(tol, color="0.25", ls="--", lw=1.2)
     ax.set_yticks(y, [_short(s.label) for s in series], fontsize=8.5)
     ax.grid(axis="y", visible=False)
@@ -407,6 +438,7 @@ def _deviation_t(ax, series: Sequence[Series], reference: np.ndarray, ref_label:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, _distance_to_path(q, reference))
+    _mark_missed_times(ax, series, lambda tr: _distance_to_path(tr.q_m, reference))
     ax.set_ylim(bottom=0)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("distance to the reference path [m]")
@@ -424,6 +456,8 @@ def _view_3d(ax, series: Sequence[Series], geo) -> None:
         ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls)
         ax.plot(mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8)
         ax.plot(*mean[-1], "o", ms=6, mfc="white", mec=s.colour, mew=2)
+        for tr in s.missed:
+            ax.plot(*tr.end, ls="", **MISSED)
     ax.scatter(users[:, 0], users[:, 1], np.zeros(len(users)), marker="^", s=70, color=USER_COLOUR,
                edgecolor="k", linewidth=0.6, depthshade=False)
     for k, (x, y) in enumerate(users):
@@ -533,7 +567,7 @@ def fig3(results: ResultSet) -> Figure:
     _view_3d(main.add_subplot(gs[:, 0], projection="3d"), series, geo)
     _top_view(main.add_subplot(gs[0, 1]), series, geo)
     _profile_x(main.add_subplot(gs[1, 1]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
                   _footer_text(results, "o: end point q(n)"))
     fig.suptitle(r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
                  "speed-first vs. secrecy-first")
@@ -578,7 +612,7 @@ def fig4(results: ResultSet) -> Figure:
     _profile_x(main.add_subplot(gs[1, 0]), drawn, geo)
     _distance_t(main.add_subplot(gs[1, 1]), drawn, geo)
     _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
                   _footer_text(results, "o: end point q(n)"))
     sc = geo[5]
     dist = sc.disturbance.model + (f", std {sc.disturbance.std_m:g} m" if sc.disturbance.std_m else "")
@@ -618,7 +652,7 @@ def fig5(results: ResultSet) -> Figure:
     handles = [s.handle() for s in series]
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
-    _legend_strip(strip, handles, _marker_handles(geo[4]), _footer_text(
+    _legend_strip(strip, handles, _marker_handles(geo[4]) + _missed_handles(series), _footer_text(
         results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"))
     fig.suptitle(r"Fig. 5 — Online MPC under increasing disturbance $\sigma_d$")
     return fig
