@@ -186,8 +186,16 @@ def build_fig7(parent: Path) -> Path:
     return write_store(parent, sc, lambda c: _power_case(c, 2 * len(c.scenario.users)))
 
 
+def build_fig9(parent: Path) -> Path:
+    sc = _scenario("fig9", seeds=(0, 1), sweep=(("weights.flight_power", (0.0, 0.1, 0.3)),
+                                                ("weights.secrecy", (0.01, 0.1))))
+    # A heavier power weight: a shorter step would fly slower; the double stops early when it misses.
+    return write_store(parent, sc, lambda c: synthetic_case(
+        c, secrecy_bias=10 * c.scenario.weights.secrecy, d_scale=2.0 + 40.0 * c.scenario.weights.flight_power))
+
+
 BUILDERS = {"fig2": build_fig2, "fig3": build_fig3, "fig4": build_fig4,
-            "fig5": build_fig5, "fig6": build_fig6, "fig7": build_fig7}
+            "fig5": build_fig5, "fig6": build_fig6, "fig7": build_fig7, "fig9": build_fig9}
 
 
 def build_all(parent: Path, figures=tuple(BUILDERS)) -> dict[str, Path]:

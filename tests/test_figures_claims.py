@@ -21,7 +21,7 @@ from uavsec_cli.cli import app
 from uavsec_cli.store import read_table
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig9")
 # (folder of scenario files, prefix of their results folders, extra `uavsec run` options);
 # "ci-vector" checks that the claims hold, and the figures draw, with the vector solver too.
 SETS = {"ci": (SCENARIOS / "ci", "ci-", []), "ci-vector": (SCENARIOS / "ci", "ci-", ["--method", "vector"]),
@@ -118,3 +118,18 @@ def test_fig7_transmit_power_rises_with_users(results):
     for _, g in c.groupby(["limits.an_power_min_w", "limits.r_max_bps_hz"]):
         g = g.sort_values("users.count")
         assert g.mean_transmit_power_w.iloc[-1] > g.mean_transmit_power_w.iloc[0]
+
+
+def test_fig9_flight_power_weight_trades_speed_for_energy_and_secrecy_weight_buys_secrecy(results):
+    c = cases(results, "fig9")
+    s = table(results, "fig9", "slots").groupby("case_id")[["p_fly_w", "secrecy_sum_bps_hz"]].sum()
+    c = c.assign(flight=c.case_id.map(s.p_fly_w), mission=c.case_id.map(s.secrecy_sum_bps_hz))
+    assert bool(c.reached_goal.all())
+    w2, w3 = "weights.flight_power", "weights.secrecy"
+    for _, g in c.groupby(w3):  # along varpi_2: slower, on less flight energy
+        g = g.sort_values(w2)
+        assert g.n_slots.iloc[-1] > g.n_slots.iloc[0]
+        assert g.flight.iloc[-1] < g.flight.iloc[0]
+    for _, g in c.groupby(w2):  # along varpi_3: more secrecy over the mission
+        g = g.sort_values(w3)
+        assert g.mission.iloc[-1] > g.mission.iloc[0]

@@ -20,7 +20,7 @@ from uavsec_cli.records import CaseResult
 from uavsec_cli.scenario import Scenario, expand_cases, load_scenario, scenario_to_toml
 
 cli = CliRunner()
-ALL = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+ALL = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig9")
 
 
 def invoke(*args):
@@ -92,8 +92,8 @@ def test_missing_figures_are_listed_and_the_others_drawn(tmp_path):
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["fig2.png", "fig6.png"]
     lines = result.stderr.splitlines()
-    assert len(lines) == 4
-    for fig in ("fig3", "fig4", "fig5", "fig7"):
+    assert len(lines) == 5
+    for fig in ("fig3", "fig4", "fig5", "fig7", "fig9"):
         assert any(line.startswith(f"{fig}: no results") and f"(run scenarios/{fig}.toml)" in line
                    for line in lines)
 
@@ -124,7 +124,7 @@ def test_bad_results_dir_exits_2(tmp_path, make):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--figure", "fig9"], "--figure"),
+    (["--figure", "fig8"], "--figure"),
     (["--format", "svg"], "--format"),
 ])
 def test_bad_options_exit_2(results, tmp_path, args, words):
@@ -293,3 +293,26 @@ def test_real_tiny_cases_plot(tmp_path):
         assert_not_blank(out / f"{fig}.png")
     manifest = json.loads((parent / "fig4" / "manifest.json").read_text())
     assert manifest["figure"] == "fig4"
+
+
+def test_flights_that_did_not_arrive_are_marked(tmp_path):
+    """Every trajectory figure draws the not-arrived marker (and its legend entry) for such flights."""
+    parent = tmp_path / "results"
+    sc = dataclasses.replace(Scenario(name="fig5", figure="fig5"), seeds=(0, 1),
+                             sweep=(("disturbance.std_m", (0.0, 5.0)),))
+    # Flown open loop under a drift, the disturbed flights end far from the goal.
+    doubles.write_store(parent, sc, lambda c: doubles.synthetic_case(
+        c, drift=4.0 * c.scenario.disturbance.std_m, closed_loop=c.scenario.disturbance.std_m == 0))
+    loaded = plot_data.load_results(parent / "fig5")
+    missed = loaded.cases[~loaded.cases.reached_goal]
+    assert 0 < len(missed) < len(loaded.cases)
+    assert {tr.case_id for tr in (loaded.trajectory(c) for c in loaded.cases.case_id) if not tr.arrived} \
+        == set(missed.case_id)
+    fig = figures.draw("fig5", loaded)
+    labels = [t.get_text() for leg in fig.legends + [a.get_legend() for a in fig.axes if a.get_legend()]
+              for t in leg.get_texts()]
+    for sub in fig.subfigs:
+        labels += [t.get_text() for leg in sub.legends for t in leg.get_texts()]
+    assert any(label.startswith("did not arrive") for label in labels), labels
+    marked = [line for ax in fig.axes for line in ax.get_lines() if line.get_marker() == "X"]
+    assert len(marked) >= len(missed)

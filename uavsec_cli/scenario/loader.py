@@ -50,7 +50,7 @@ from .schema import (
     Weights,
 )
 
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")  # SPEC §11
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig9")  # the paper's Figs. 2-7; fig9 trade-offs
 
 # The tables of plain values, by TOML name.
 _TABLES: dict[str, type] = {
