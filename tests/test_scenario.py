@@ -41,6 +41,7 @@ weight_n = 40.0
 air_density = 1.2
 rotor_area_m2 = 0.8
 profile_drag = 0.1
+descent_power = "clipped"
 
 [limits]
 slot_s = 5.0
@@ -88,6 +89,8 @@ goal_tolerance_m = 40.0
 max_slots = 60
 rank1_penalty = 0.02
 slack_penalty = 20.0
+p4_slack_scale = 0.5
+power_bound = "tangent"
 
 [bcd]
 slots = 30
@@ -339,9 +342,10 @@ def test_case_ids_are_unique_and_short_hex():
 
 
 def test_case_id_is_stable():
-    # A golden value: changing it orphans every stored result.
-    assert case_id(Scenario(), "online_mpc", 0) == "299023e7fb45"
-    assert [c.case_id for c in expand_cases(Scenario())] == ["299023e7fb45"]
+    # A golden value: changing it orphans every stored result. (It changed when
+    # mpc.p4_slack_scale, mpc.power_bound and uav.descent_power were added: the flights changed too.)
+    assert case_id(Scenario(), "online_mpc", 0) == "840a850950f6"
+    assert [c.case_id for c in expand_cases(Scenario())] == ["840a850950f6"]
 
 
 def test_case_id_ignores_name_figure_and_listing_order():
