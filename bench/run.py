@@ -23,6 +23,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from arrival import arrival  # bench/arrival.py, beside this file
 
 from uavsec_cli.control.alternating import alternate, subproblems_for
 from uavsec_cli.control.case_data import case_data
@@ -279,7 +280,7 @@ def main() -> None:
     sections = [("reference", lambda: reference(out)), ("scaling", lambda: scaling(out, args.quick)),
                 ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick)),
                 ("unseen", lambda: unseen(out, args.quick)),
-                ("arrival", lambda: __import__("arrival").arrival(out, args.quick))]
+                ("arrival", lambda: arrival(out, args.quick))]
     for name, run in sections:
         print(f"[bench] {name} ...", file=sys.stderr)
         t0, first = time.perf_counter(), len(out)
