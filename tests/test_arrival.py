@@ -15,12 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
+from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.model.power import (PropulsionParams, hover_power, induced_y, power_upper_bound,
                                     power_upper_bound_slack, propulsion_power, slack_bound_y)
 from uavsec_cli.scenario import expand_cases
 from uavsec_cli.scenario.schema import MPC, Disturbance, Eavesdropper, Scenario, Solver, User, Weights
-from uavsec_cli.subproblems.trajectory import TrajectoryProblem
+from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
 PARAMS = PropulsionParams()
 OLD_P4 = dict(p4_slack_scale=1.0, power_bound="tangent")
@@ -79,6 +81,34 @@ def test_clipped_descent_power_recovers_nothing():
     assert propulsion_power(down, clipped) == pytest.approx(level)
     up = np.array([10.0, 0.0, 5.0])
     assert propulsion_power(up, clipped) == pytest.approx(propulsion_power(up, PARAMS))
+
+
+@pytest.mark.parametrize("descent", ["signed", "clipped"])
+def test_p4_slack_parameters_match_the_numpy_bound(descent):
+    """P4's fly term, with y at its least feasible value, is model.power.power_upper_bound_slack."""
+    sc = reproduced_scenario("sdp")
+    sc = dataclasses.replace(sc, uav=dataclasses.replace(sc.uav, descent_power=descent))
+    d = case_data(sc)
+    p4 = TrajectoryProblem(d.K, d.N, d.horizon_slots, power_bound="slack", descent_power=descent)
+    rng = np.random.default_rng(4)
+    it = initial_iterate(d.start, d)
+    it.v = it.v + rng.uniform(-25.0, 25.0, it.v.shape)  # expansion points in every direction
+    p4.v_prev = d.v_initial
+    p4._set(it, d)
+    p = p4.par
+    v = rng.uniform(-40.0, 40.0, it.v.shape)
+    u = v / SPEED
+    c = np.sum(p["y1"].value * u[:, :2], axis=1) + p["y0"].value  # y^-2 <= y2n y + c
+    lo, hi = np.zeros(len(c)), np.full(len(c), 1e3)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = p["y2n"].value * mid + c - mid**-2.0 >= 0
+        hi, lo = np.where(above, mid, hi), np.where(above, lo, mid)
+    climb = np.maximum(u[:, 2], 0.0) if descent == "clipped" else u[:, 2]
+    fly = (p["c_ind"].value * hi + p["c_climb"].value * climb
+           + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3) * d.hover_power_w
+    np.testing.assert_allclose(fly, power_upper_bound_slack(v, it.v, d.propulsion), rtol=1e-9)
+    assert np.all(fly >= propulsion_power(v, d.propulsion) - 1e-9)
 
 
 @pytest.mark.parametrize("bound", ["slack", "tangent"])
