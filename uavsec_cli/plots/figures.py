@@ -22,6 +22,7 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+import pandas as pd
 from matplotlib import ticker
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -63,6 +64,7 @@ METHOD_STYLES = {"online_mpc": ("-", 6.5), "offline_mpc": ("--", 2.0), "bcd": ("
 METHOD_ALPHA = {"online_mpc": 0.4}
 COINCIDENT_M = 1.0  # two mean paths closer than this at every slot are reported as coincident [m]
 FIG2_MAX_CURVES = 8
+MISSED = dict(marker="X", ms=11, mfc="crimson", mec="k", mew=0.8)  # end of a flight that did not arrive
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 ROUND_END = "P6"  # the stage whose value is the round's (after P6.1)
 STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
@@ -140,6 +142,11 @@ def _footer_text(results: ResultSet, extra: str = "") -> str:
     if extra:
         parts.append(extra)
     return " · ".join(parts)
+
+
+def _footer(fig: Figure, results: ResultSet, extra: str = "") -> None:
+    """A small grey line at the bottom of a figure without a legend strip."""
+    fig.supxlabel(_footer_text(results, extra), x=0.005, ha="left", fontsize=7.5, color="0.45")
 
 
 LEGEND_ROW_IN = 0.25  # height of one legend row [inch]
@@ -273,6 +280,11 @@ class Series:
     def several(self) -> bool:
         return len(self.trajectories) > 1
 
+    @property
+    def missed(self) -> list[Trajectory]:
+        """The flights of this series that did not reach the goal."""
+        return [tr for tr in self.trajectories if not tr.arrived]
+
     def handle(self) -> Line2D:
         return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, alpha=self.alpha, label=self.label)
 
@@ -304,7 +316,28 @@ def _path(ax, s: Series, xi: int, yi: int, with_points: bool = True) -> Line2D:
                       marker="." if with_points and len(mean) <= 60 and s.alpha == 1.0 else None, ms=4,
                       label=s.label)
     ax.plot(mean[-1, xi], mean[-1, yi], "o", ms=7, mfc="white", mec=s.colour, mew=2, zorder=8)
+    for tr in s.missed:
+        ax.plot(tr.end[xi], tr.end[yi], ls="", zorder=9, **MISSED)
     return line
+
+
+def _missed_handles(series: Sequence[Series]) -> list:
+    """A legend entry for the not-arrived marker, if any flight drawn did not arrive."""
+    missed = [tr for s in series for tr in s.missed]
+    if not missed:
+        return []
+    n = len(missed)
+    return [Line2D([], [], ls="", **MISSED, label=f"did not arrive ({n} flight{'s' if n != 1 else ''})")]
+
+
+def _mark_missed_times(ax, series: Sequence[Series], values) -> None:
+    """The not-arrived marker at the last point of each such flight on a time axis.
+
+    ``values(tr)`` gives one flight's curve (n+1 values, like ``tr.t_s``).
+    """
+    for s in series:
+        for tr in s.missed:
+            ax.plot(tr.t_s[-1], values(tr)[-1], ls="", zorder=9, **MISSED)
 
 
 def _against_time(ax, s: Series, values: np.ndarray) -> Line2D:
@@ -339,6 +372,7 @@ def _profile_t(ax, series: Sequence[Series], geo) -> None:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, q[:, :, 2])
+    _mark_missed_times(ax, series, lambda tr: tr.q_m[:, 2])
     _altitude_limits(ax, geo[5])
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("altitude z [m]")
@@ -354,6 +388,7 @@ def _distance_t(ax, series: Sequence[Series], geo) -> None:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, np.maximum(np.linalg.norm(q - s.goal, axis=2), MIN_LOG_M))
+        _mark_missed_times(ax, [s], lambda tr: np.maximum(np.linalg.norm(tr.q_m - s.goal, axis=1), MIN_LOG_M))
     ax.axhline(tol, color="0.25", ls="--", lw=1.2)
     ax.text(0.01, tol, f"goal tolerance {tol:g} m", transform=ax.get_yaxis_transform(),
             fontsize=8, color="0.3", va="bottom")
@@ -377,6 +412,8 @@ def _final_distance_bars(ax, series: Sequence[Series], geo) -> None:
                 error_kw=dict(lw=1.1, ecolor="0.2"))
         ax.annotate(metres(mean), (max(mean, d.max()), yi), xytext=(4, 0), textcoords="offset points",
                     va="center", fontsize=8.5, fontweight="bold", color="0.15")
+        for tr in s.missed:
+            ax.plot(np.linalg.norm(tr.end - s.goal), yi, ls="", zorder=9, **MISSED)
     ax.axvline(tol, color="0.25", ls="--", lw=1.2)
     ax.set_yticks(y, [_short(s.label) for s in series], fontsize=8.5)
     ax.grid(axis="y", visible=False)
@@ -407,6 +444,7 @@ def _deviation_t(ax, series: Sequence[Series], reference: np.ndarray, ref_label:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, _distance_to_path(q, reference))
+    _mark_missed_times(ax, series, lambda tr: _distance_to_path(tr.q_m, reference))
     ax.set_ylim(bottom=0)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("distance to the reference path [m]")
@@ -424,6 +462,8 @@ def _view_3d(ax, series: Sequence[Series], geo) -> None:
         ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls, alpha=s.alpha)
         ax.plot(mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8)
         ax.plot(*mean[-1], "o", ms=6, mfc="white", mec=s.colour, mew=2)
+        for tr in s.missed:
+            ax.plot(*tr.end, ls="", **MISSED)
     ax.scatter(users[:, 0], users[:, 1], np.zeros(len(users)), marker="^", s=70, color=USER_COLOUR,
                edgecolor="k", linewidth=0.6, depthshade=False)
     for k, (x, y) in enumerate(users):
@@ -549,7 +589,7 @@ def fig3(results: ResultSet) -> Figure:
     _view_3d(main.add_subplot(gs[:, 0], projection="3d"), series, geo)
     _top_view(main.add_subplot(gs[0, 1]), series, geo)
     _profile_x(main.add_subplot(gs[1, 1]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
                   _footer_text(results, "o: end point q(n)"))
     fig.suptitle(r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
                  "speed-first vs. secrecy-first")
@@ -595,7 +635,7 @@ def fig4(results: ResultSet) -> Figure:
     _profile_x(main.add_subplot(gs[1, 0]), drawn, geo)
     _distance_t(main.add_subplot(gs[1, 1]), drawn, geo)
     _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]),
+    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
                   _footer_text(results, "o: end point q(n)"))
     note = coincidence_note(series)
     if note:
@@ -663,7 +703,7 @@ def fig5(results: ResultSet) -> Figure:
     handles = [s.handle() for s in series]
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
-    _legend_strip(strip, handles, _marker_handles(geo[4]), _footer_text(
+    _legend_strip(strip, handles, _marker_handles(geo[4]) + _missed_handles(series), _footer_text(
         results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"))
     fig.suptitle(r"Fig. 5 — Online MPC under increasing disturbance $\sigma_d$")
     return fig
@@ -747,15 +787,104 @@ def fig7(results: ResultSet) -> Figure:
                          r"per AN floor and $R_{\max}$")
 
 
+# --------------------------------------------------------------------------- fig 9
+
+TRADE_MARKERS = ("o", "s", "D", "^", "v", "P")
+TRADE_STYLES = ("-", "--", ":", "-.")
+
+
+def trade_offs(results: ResultSet) -> pd.DataFrame:
+    """One row per case: slots flown, arrival, flight energy [kJ] and mission secrecy [bit/Hz].
+
+    Flight energy is sum_i P(v(i)) t_c; mission secrecy sum_i sum_k R_sec,k(i) t_c,
+    both over the flown slots (an arriving flight stops on arrival).
+    """
+    cases = results.drawable
+    slot_s = {cid: results.slot_s(cid) for cid in cases["case_id"]}
+    sums = results.slots.groupby("case_id")[["p_fly_w", "secrecy_sum_bps_hz"]].sum()
+    frame = cases.copy()
+    t_c = frame["case_id"].map(slot_s)
+    frame["flight_kj"] = frame["case_id"].map(sums["p_fly_w"]) * t_c / 1e3
+    frame["mission_secrecy"] = frame["case_id"].map(sums["secrecy_sum_bps_hz"]) * t_c
+    return frame
+
+
+def fig9(results: ResultSet) -> Figure:
+    """What the weights buy: slots to arrive, flight energy and mission secrecy against each other.
+
+    One point per value of the flight-power weight varpi_2 (mean over seeds),
+    one curve per value of a second swept weight; a flight that did not arrive
+    is marked.
+    """
+    wkey = "weights.flight_power"
+    others = [k for k in results.swept_keys if k != wkey]
+    okey = others[0] if others else "method"
+    frame = trade_offs(results)
+    frame = results.with_keys([wkey, okey], frame)
+    w_values = sorted({plain(v) for v in frame[wkey]}, key=lambda v: sort_key((v,)))
+    o_values = sorted({plain(v) for v in frame[okey]}, key=lambda v: sort_key((v,)))
+    colours = dict(zip(w_values, _sequential(len(w_values), "viridis")))
+    fig = _new_figure(15, 5.6)
+    axes = fig.subplots(1, 3)
+    panels = (("n_slots", "flight_kj"), ("n_slots", "mission_secrecy"), ("flight_kj", "mission_secrecy"))
+    labels = {"n_slots": "slots flown (to arrival)", "flight_kj": r"flight energy $\sum P(v)\,t_c$ [kJ]",
+              "mission_secrecy": r"mission secrecy $\sum_i \sum_k R_{sec,k}\,t_c$ [bit/Hz]"}
+    handles, missed = [], 0
+    for n, other in enumerate(o_values):
+        rows = frame[[plain(v) == other for v in frame[okey]]]
+        points = []
+        for w in w_values:
+            at = rows[[plain(v) == w for v in rows[wkey]]]
+            if at.empty:
+                continue
+            points.append((w, at["n_slots"].mean(), at["flight_kj"].mean(), at["mission_secrecy"].mean(),
+                           bool(at["reached_goal"].all())))
+        if not points:
+            continue
+        marker, ls = TRADE_MARKERS[n % len(TRADE_MARKERS)], TRADE_STYLES[n % len(TRADE_STYLES)]
+        cols = {"n_slots": 1, "flight_kj": 2, "mission_secrecy": 3}
+        for ax, (xk, yk) in zip(axes, panels):
+            xs = [p[cols[xk]] for p in points]
+            ys = [p[cols[yk]] for p in points]
+            ax.plot(xs, ys, ls=ls, color="0.45", lw=1.3, zorder=2)
+            for p, x, y in zip(points, xs, ys):
+                ax.plot(x, y, ls="", marker=marker, ms=9, color=colours[p[0]], mec="k", mew=0.6, zorder=4)
+                if not p[4]:
+                    ax.plot(x, y, ls="", zorder=5, **{**MISSED, "ms": 7})
+            if n == 0:
+                for p, x, y in zip(points, xs, ys):
+                    ax.annotate(format_value(p[0]), (x, y), xytext=(5, 5), textcoords="offset points",
+                                fontsize=7.5, color="0.3")
+        missed += sum(not p[4] for p in points)
+        handles.append(Line2D([], [], ls=ls, marker=marker, ms=8, color="0.45", mfc="white", mec="k",
+                              label=key_label(okey, other)))
+    for ax, (xk, yk) in zip(axes, panels):
+        ax.set_xlabel(labels[xk])
+        ax.set_ylabel(labels[yk])
+    axes[0].set_title("Speed against flight energy")
+    axes[1].set_title("Speed against mission secrecy")
+    axes[2].set_title("Flight energy against mission secrecy")
+    handles += [Line2D([], [], ls="", marker="o", ms=8, color=colours[w], mec="k",
+                       label=key_label(wkey, w)) for w in w_values]
+    if missed:
+        handles.append(Line2D([], [], ls="", **{**MISSED, "ms": 7}, label="did not arrive"))
+    axes[2].legend(handles=handles, loc="best", fontsize=8)
+    fig.suptitle(r"Fig. 9 — What the weights buy: flight-power weight $\varpi_2$"
+                 + (f" and {KEY_NAMES.get(okey, (okey,))[0]}" if others else "")
+                 + ": speed, flight energy, mission secrecy")
+    _footer(fig, results, r"numbers beside the points: $\varpi_2$; each point the mean over seeds")
+    return fig
+
+
 # --------------------------------------------------------------------------- dispatch
 
 DRAW: dict[str, Callable[[ResultSet], Figure]] = {
-    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7,
+    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7, "fig9": fig9,
 }
 
 
 def draw(figure: str, results: ResultSet) -> Figure:
-    """The Figure of ``figure`` ("fig2" … "fig7") from its results."""
+    """The Figure of ``figure`` ("fig2" … "fig7", "fig9") from its results."""
     with style():
         return DRAW[figure](results)
 
@@ -769,4 +898,5 @@ def save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "save", "style"]
+__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig9", "save", "style",
+           "trade_offs"]
