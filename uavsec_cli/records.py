@@ -15,6 +15,10 @@ CASES_COLUMNS = (
     "final_distance_m", "mean_secrecy_bps_hz", "mean_total_power_w",
     "mean_transmit_power_w", "energy_j", "wall_s", "solver_s",
     "method_solver",  # [solver] method: "sdp" | "vector"
+    # Eavesdroppers (docs/uncertainty.md): the design, the true positions, and what leaked.
+    "robust_design", "n_eavesdroppers", "n_protected", "eve_true_x_m", "eve_true_y_m",
+    "mean_secrecy_true_bps_hz", "mean_eve_rate_true_bps_hz", "mean_secrecy_worst_bps_hz",
+    "mean_eve_rate_worst_bps_hz", "eve_outage_fraction", "max_eve_gap_bps_hz",
 )
 SLOTS_COLUMNS = (
     "case_id", "slot", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
@@ -23,6 +27,10 @@ SLOTS_COLUMNS = (
     "inner_iterations", "step_wall_s", "solver_s",
     "status",  # "ok" if every solve of the slot succeeded, else its failures: "P5@2: failed: ..."
     "w_re", "w_im", "m_re", "m_im",
+    # Eavesdroppers (docs/uncertainty.md): the design's worst protected point, the true
+    # positions, the worst point of the measuring grid of every disc, and the outage flag.
+    "eve_rate_design_bps_hz", "eve_rate_true_bps_hz", "eve_rate_true_each_bps_hz", "secrecy_true_bps_hz",
+    "eve_rate_worst_bps_hz", "secrecy_worst_bps_hz", "eve_outage",
 )
 USERS_COLUMNS = (
     "case_id", "slot", "user", "rate_bps_hz", "eve_rate_bps_hz",

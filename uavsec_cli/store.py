@@ -74,11 +74,16 @@ _CASES_TYPES = {
     "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
     "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
     "wall_s": F64, "solver_s": F64, "method_solver": STR,
+    "robust_design": BOOL, "n_eavesdroppers": I64, "n_protected": I64,
+    "eve_true_x_m": F64_LIST, "eve_true_y_m": F64_LIST,
+    **{name: F64 for name in ("mean_secrecy_true_bps_hz", "mean_eve_rate_true_bps_hz", "mean_secrecy_worst_bps_hz",
+                              "mean_eve_rate_worst_bps_hz", "eve_outage_fraction", "max_eve_gap_bps_hz")},
 }
 _SLOTS_TYPES = {
     **{name: F64 for name in SLOTS_COLUMNS},
     "case_id": STR, "slot": I64, "feasible": BOOL, "inner_iterations": I64, "status": STR,
     "w_re": F64_LIST, "w_im": F64_LIST, "m_re": F64_LIST, "m_im": F64_LIST,
+    "eve_rate_true_each_bps_hz": F64_LIST, "eve_outage": BOOL,
 }
 _USERS_TYPES = {**{name: F64 for name in USERS_COLUMNS}, "case_id": STR, "slot": I64, "user": I64}
 _ITERATIONS_TYPES = {
@@ -191,7 +196,8 @@ def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s
     row = {name: math.nan for name in CASES_COLUMNS}
     row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
                n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan,
-               method_solver=method_solver)
+               method_solver=method_solver, robust_design=None, n_eavesdroppers=None, n_protected=None,
+               eve_true_x_m=None, eve_true_y_m=None)
     row.update(swept)
     return row
 

@@ -26,7 +26,7 @@ METHOD_CLASSES = {
 
 @dataclass
 class Subproblems:
-    """The three compiled problems of one shape (K, N, H, distance form) and method."""
+    """The three compiled problems of one shape (K, N, H, distance form, protected points) and method."""
 
     trajectory: TrajectoryProblem
     beamforming: Subproblem
@@ -37,14 +37,15 @@ def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str 
     """Compiled problems for this shape and solver method, built once per process (SPEC §13)."""
     if method not in METHOD_CLASSES:
         raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
-    key = (data.K, data.N, slots, data.distance_form, reuse, method)
+    key = (data.K, data.N, slots, data.distance_form, reuse, method, data.P)
     if key not in _CACHE:
         shape = dict(distance_form=data.distance_form)
         beams, noise = METHOD_CLASSES[method]
+        # points: the eavesdropper positions each eavesdropper-rate bound is written for
         _CACHE[key] = Subproblems(
-            TrajectoryProblem(data.K, data.N, slots, reuse=reuse, **shape),
-            beams(data.K, data.N, slots, reuse=reuse),
-            noise(data.K, data.N, slots, reuse=reuse),
+            TrajectoryProblem(data.K, data.N, slots, reuse=reuse, points=data.P, **shape),
+            beams(data.K, data.N, slots, reuse=reuse, points=data.P),
+            noise(data.K, data.N, slots, reuse=reuse, points=data.P),
         )
     return _CACHE[key]
 

@@ -13,7 +13,8 @@ import numpy as np
 from ..model.channel import ChannelParams, channel_rows, gram, noise_power_w, steering_rows
 from ..model.motion import MotionLimits
 from ..model.power import PropulsionParams, hover_power
-from ..scenario.schema import Scenario
+from ..model.regions import grid_points, protected_points, true_position
+from ..scenario.schema import Scenario, eavesdropper_regions, robust_design
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,12 @@ class CaseData:
     """Geometry, limits and weights of one case in SI units."""
 
     users: np.ndarray  # (K, 3) ground positions [m], z = 0
-    eve: np.ndarray  # (3,) [m]
+    eve_points: np.ndarray  # (P, 3) the points the design protects [m]: per eavesdropper, centre first
+    eve_owner: np.ndarray  # (P,) which eavesdropper each protected point belongs to
+    eve_estimates: np.ndarray  # (E, 3) estimated positions, the discs' centres [m]
+    eve_radii: np.ndarray  # (E,) error radii [m]
+    eve_true: np.ndarray  # (E, 3) true positions [m]
+    robust: bool  # the design protects every sampled point of each disc, not only the estimates
     start: np.ndarray  # q_A (3,) [m]
     goal: np.ndarray  # q_B (3,) [m]
     v_initial: np.ndarray  # velocity before slot 0 (3,) [m/s]
@@ -50,6 +56,25 @@ class CaseData:
     max_slots: int
 
     @property
+    def eve(self) -> np.ndarray:
+        """The first protected point (3,): the eavesdropper, when there is one with radius 0."""
+        return self.eve_points[0]
+
+    @property
+    def P(self) -> int:
+        """Number of protected points (part of the subproblems' shape)."""
+        return self.eve_points.shape[0]
+
+    @property
+    def E(self) -> int:
+        """Number of eavesdroppers."""
+        return self.eve_estimates.shape[0]
+
+    def eve_grid(self) -> np.ndarray:
+        """The measuring grid of every disc (E, G, 3) [m] (:func:`~uavsec_cli.model.regions.grid_points`)."""
+        return np.stack([grid_points(c, r) for c, r in zip(self.eve_estimates, self.eve_radii)])
+
+    @property
     def K(self) -> int:
         return self.users.shape[0]
 
@@ -72,8 +97,16 @@ class CaseData:
         return channel_rows(q[..., None, :], self.users, self.alpha_user, self.channel)
 
     def eve_row(self, q) -> np.ndarray:
-        """g_e^H at q (..., 3) -> (..., N)."""
+        """g_e^H at q (..., 3) -> (..., N) of the first protected point."""
         return channel_rows(q, self.eve, self.alpha_eve, self.channel)
+
+    def eve_rows(self, q) -> list[np.ndarray]:
+        """g_p^H at q (..., 3) of every protected point p: a list of P arrays (..., N)."""
+        return [channel_rows(q, p, self.alpha_eve, self.channel) for p in self.eve_points]
+
+    def eve_steerings(self, q) -> list[np.ndarray]:
+        """Steering rows at q of every protected point: a list of P arrays (..., N)."""
+        return [steering_rows(q, p, self.channel) for p in self.eve_points]
 
     def user_steering(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -83,14 +116,38 @@ class CaseData:
         return steering_rows(q, self.eve, self.channel)
 
 
-def case_data(scenario: Scenario) -> CaseData:
-    """Derive the SI constants of a (sweep-applied) scenario."""
+def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.ndarray | bool]:
+    """The eavesdroppers' fields of CaseData: protected points, estimates, radii, true positions.
+
+    The nominal design protects the estimates; the robust one, per disc, its
+    centre and ``robust.samples - 1`` rim points (one point at radius 0). A
+    true position not given is drawn in its disc from ``seed``.
+    """
+    regions = eavesdropper_regions(scenario)
+    robust = robust_design(scenario)
+    estimates = np.array([[r.position_m[0], r.position_m[1], 0.0] for r in regions])
+    radii = np.array([r.error_radius_m for r in regions])
+    points, owner = [], []
+    for e, (c, r) in enumerate(zip(estimates, radii)):
+        pts = protected_points(c, r if robust else 0.0, scenario.robust.samples)
+        points.append(pts)
+        owner += [e] * len(pts)
+    true = np.array([
+        [r.true_position_m[0], r.true_position_m[1], 0.0] if r.true_position_m is not None
+        else true_position(c, r.error_radius_m, seed, e)
+        for e, (r, c) in enumerate(zip(regions, estimates))])
+    return dict(eve_points=np.vstack(points), eve_owner=np.array(owner), eve_estimates=estimates,
+                eve_radii=radii, eve_true=true, robust=robust)
+
+
+def case_data(scenario: Scenario, seed: int = 0) -> CaseData:
+    """Derive the SI constants of a (sweep-applied) scenario; ``seed`` draws true eavesdropper positions."""
     s = scenario
     axis = np.asarray(s.uav.array_axis, dtype=float)
     axis = axis / np.linalg.norm(axis)
     return CaseData(
         users=np.array([[u.position_m[0], u.position_m[1], 0.0] for u in s.users]),
-        eve=np.array([s.eavesdropper.position_m[0], s.eavesdropper.position_m[1], 0.0]),
+        **eavesdropper_geometry(s, seed),
         start=np.asarray(s.uav.start_m, dtype=float),
         goal=np.asarray(s.uav.goal_m, dtype=float),
         v_initial=np.asarray(s.uav.initial_velocity_mps, dtype=float),

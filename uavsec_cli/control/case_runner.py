@@ -20,7 +20,7 @@ from .metrics import case_row, slot_rows
 def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> CaseResult:
     """Run one case; a failure mid-flight is recorded (status "failed"), never raised."""
     t0 = time.perf_counter()
-    data = case_data(case.scenario)
+    data = case_data(case.scenario, case.seed)  # the seed also draws true eavesdropper positions
     # BCD flies its whole plan, which may be longer than mpc.max_slots; a longer
     # sequence from the same seed starts with the same values.
     n_slots = max(data.max_slots, case.scenario.bcd.slots) if case.method == "bcd" else data.max_slots

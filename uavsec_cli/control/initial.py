@@ -36,10 +36,21 @@ def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.
     w = _matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
     p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
     w = np.sqrt(p_beam) * w
-    m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
+    if data.P == 1:
+        m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
+    else:  # several protected points: the direction they hear best together
+        m = np.sqrt(an_power) * _common_direction(data.eve_rows(q), data.eve_steerings(q))
     W = np.einsum("jka,jkb->jkab", w, np.conj(w))
     M = np.einsum("ja,jb->jab", m, np.conj(m))
     return W, M
+
+
+def _common_direction(rows: list[np.ndarray], steerings: list[np.ndarray]) -> np.ndarray:
+    """Unit vectors (H, N) maximising sum_p |g_p^H m|^2 / |g_p|^2: AN shared by every protected point."""
+    units = [_matched(r, s) for r, s in zip(rows, steerings)]  # conj(g_p)/|g_p|, (H, N) each
+    gram_sum = sum(np.einsum("ja,jb->jab", u, np.conj(u)) for u in units)
+    _, vecs = np.linalg.eigh(gram_sum)
+    return vecs[..., :, -1]
 
 
 def _matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:

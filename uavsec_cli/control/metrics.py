@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.power import propulsion_power
-from ..model.rates import rates_vectors
+from ..model.channel import channel_rows
+from ..model.rates import eve_rates_at, rates_vectors
 from ..records import STATUS_FAILED, STATUS_INFEASIBLE, STATUS_OK
 from .case_data import CaseData
 from .flight import FlownSlot
@@ -29,9 +30,43 @@ def slot_status(failures: list[str]) -> str:
     return shown + (f"; ... ({len(failures)} failed solves)" if more > 0 else "")
 
 
+def eve_exposure(q, w, m, R, data: CaseData) -> dict:
+    """What the eavesdroppers really hear in one slot, beyond the design's protected points.
+
+    At each true position, and over the measuring grid of every disc
+    (:func:`~uavsec_cli.model.regions.grid_points`, 129 points a disc): the
+    largest eavesdropper rate of any beam, the secrecy sum_k [R_k - max C_e,k]^+
+    against the worst of those positions, and ``eve_outage`` when either rate
+    exceeds R_max (by more than the feasibility tolerance).
+    """
+    true_rows = channel_rows(q, data.eve_true, data.alpha_eve, data.channel)  # (E, N)
+    C_true = eve_rates_at(true_rows, w, m, data.sigma_e2)  # (E, K)
+    grid = data.eve_grid().reshape(-1, 3)
+    C_grid = eve_rates_at(channel_rows(q, grid, data.alpha_eve, data.channel), w, m, data.sigma_e2)  # (E G, K)
+    true_worst, grid_worst = C_true.max(axis=0), C_grid.max(axis=0)  # (K,)
+    rate_true, rate_worst = float(np.max(true_worst)), float(np.max(grid_worst))
+    return dict(
+        eve_rate_true_bps_hz=rate_true,
+        eve_rate_true_each_bps_hz=C_true.max(axis=1).tolist(),
+        secrecy_true_bps_hz=float(np.sum(np.maximum(0.0, R - true_worst))),
+        eve_rate_worst_bps_hz=rate_worst,
+        secrecy_worst_bps_hz=float(np.sum(np.maximum(0.0, R - grid_worst))),
+        eve_outage=bool(max(rate_true, rate_worst) > data.r_max + FEASIBLE_TOL),
+    )
+
+
 def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict, list[dict]]:
-    """The ``slots`` row and the ``users`` rows of one flown slot."""
-    R, C, Rs = rates_vectors(data.user_rows(s.q), data.eve_row(s.q), s.w, s.m, data.sigma2, data.sigma_e2)
+    """The ``slots`` row and the ``users`` rows of one flown slot.
+
+    Rates, secrecy and feasibility count, per user, the worst of the design's
+    protected points (one point per eavesdropper for the nominal design);
+    :func:`eve_exposure` adds the true positions and the whole discs.
+    """
+    rows = data.eve_rows(s.q)
+    R, C, Rs = rates_vectors(data.user_rows(s.q), rows[0], s.w, s.m, data.sigma2, data.sigma_e2)
+    if len(rows) > 1:
+        C = np.maximum(C, eve_rates_at(np.stack(rows[1:]), s.w, s.m, data.sigma_e2).max(axis=0))
+        Rs = np.maximum(0.0, R - C)
     p_fly = float(propulsion_power(s.v, data.propulsion))
     p_tx = float(np.sum(np.abs(s.w) ** 2))
     p_an = float(np.sum(np.abs(s.m) ** 2))
@@ -55,6 +90,8 @@ def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict,
         status=slot_status(s.failures),
         w_re=np.real(s.w).ravel().tolist(), w_im=np.imag(s.w).ravel().tolist(),
         m_re=np.real(s.m).tolist(), m_im=np.imag(s.m).tolist(),
+        eve_rate_design_bps_hz=float(np.max(C, initial=0.0)),
+        **eve_exposure(s.q, s.w, s.m, R, data),
     )
     users = [
         dict(case_id=case_id, slot=i, user=k, rate_bps_hz=float(R[k]), eve_rate_bps_hz=float(C[k]),
@@ -86,6 +123,14 @@ def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict
         mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots])) if n else float("nan"),
         energy_j=float(sum(r["p_total_w"] for r in slots) * data.motion.slot_s),
         wall_s=wall_s, solver_s=float(sum(r["solver_s"] for r in slots)),
+        robust_design=data.robust, n_eavesdroppers=data.E, n_protected=data.P,
+        eve_true_x_m=data.eve_true[:, 0].tolist(), eve_true_y_m=data.eve_true[:, 1].tolist(),
+        mean_secrecy_true_bps_hz=mean("secrecy_true_bps_hz"), mean_eve_rate_true_bps_hz=mean("eve_rate_true_bps_hz"),
+        mean_secrecy_worst_bps_hz=mean("secrecy_worst_bps_hz"),
+        mean_eve_rate_worst_bps_hz=mean("eve_rate_worst_bps_hz"),
+        eve_outage_fraction=mean("eve_outage"),
+        max_eve_gap_bps_hz=float(max((r["eve_rate_worst_bps_hz"] - r["eve_rate_design_bps_hz"] for r in slots),
+                                     default=float("nan"))),
     )
     row.update(swept)
     return row

@@ -4,6 +4,11 @@ J   = sum_j  w1 l(q_{j+1}) + w2 P(v_j)/P_hover + w4 P_tx,j/P_tx,max - w3 sum_k [
 Phi = J° + slack_penalty * (rate-constraint violation) + delta * sum (Tr X - lambda_max X),
 J° being J with R_k - C_e,k in place of its positive part.
 
+C_e,k is the worst (largest) eavesdropper rate over the design's protected
+points (``CaseData.eve_points``): the estimates for the nominal design, every
+sampled point of every error disc for the robust one. The subproblems bound
+the same maximum, so a step that lowers its bound of Phi lowers this Phi.
+
 The distance term of slot j is taken at q_{j+1}, the position that slot's
 velocity leads to: q_j = q(i) is measured and fixed, so l(q(i)) cannot be
 influenced (README, "Choices").
@@ -16,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.power import propulsion_power
-from ..model.rates import rates_matrices
+from ..model.rates import rates_matrices, worst_eve_rates
 from .case_data import CaseData, Iterate
 
 
@@ -50,7 +55,10 @@ def _slot_terms(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray, np
     """R_k and C_e,k (H, K) at the slot-start positions, and the rate-free part of J per slot (H,)."""
     H = it.v.shape[0]
     q = it.q[:H]
-    R, C, _ = rates_matrices(data.user_rows(q), data.eve_row(q), it.W, it.M, data.sigma2, data.sigma_e2)
+    rows = data.eve_rows(q)
+    R, C, _ = rates_matrices(data.user_rows(q), rows[0], it.W, it.M, data.sigma2, data.sigma_e2)
+    if len(rows) > 1:
+        C = np.maximum(C, worst_eve_rates(rows[1:], it.W, it.M, data.sigma_e2))
     p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
     common = (
         data.w_distance * distance_term(it.q[1:], data)

@@ -31,10 +31,33 @@ def rates_matrices(user_rows, eve_row, W, M, sigma2: float, sigma_e2: float):
     signal = np.einsum("...kk->...k", P)
     interference = P.sum(axis=-1) - signal + an_user + sigma2
     R = np.log2(1.0 + signal / interference)
-    eve_sig = received_power(eve_row[..., None, :], W)  # (..., K)
-    eve_an = received_power(eve_row, M)[..., None]  # (..., 1)
-    C = np.log2(1.0 + eve_sig / (eve_an + sigma_e2))
+    C = eve_rates_matrices(eve_row, W, M, sigma_e2)
     return R, C, np.maximum(0.0, R - C)
+
+
+def eve_rates_matrices(eve_row, W, M, sigma_e2: float) -> np.ndarray:
+    """C_e,k (..., K) [bps/Hz] of an eavesdropper with row g_e^H (..., N): it hears the AN, not the other beams."""
+    eve_row = np.asarray(eve_row)
+    eve_sig = received_power(eve_row[..., None, :], np.asarray(W))  # (..., K)
+    eve_an = received_power(eve_row, np.asarray(M))[..., None]  # (..., 1)
+    return np.log2(1.0 + eve_sig / (eve_an + sigma_e2))
+
+
+def worst_eve_rates(eve_rows, W, M, sigma_e2: float) -> np.ndarray:
+    """max over eavesdropper positions p of C_e,k (..., K), for a list of rows g_p^H (..., N), one per p."""
+    worst = None
+    for row in eve_rows:
+        C = eve_rates_matrices(row, W, M, sigma_e2)
+        worst = C if worst is None else np.maximum(worst, C)
+    return worst
+
+
+def eve_rates_at(eve_rows, w, m, sigma_e2: float) -> np.ndarray:
+    """C_e,k (..., K) at many positions at once: rows g^H (..., N) and transmit vectors w (K, N), m (N,)."""
+    eve_rows = np.asarray(eve_rows)
+    beam = np.abs(np.einsum("...i,ki->...k", eve_rows, np.asarray(w))) ** 2
+    an = np.abs(eve_rows @ np.asarray(m)) ** 2
+    return np.log2(1.0 + beam / (an[..., None] + sigma_e2))
 
 
 def rates_vectors(user_rows, eve_row, w, m, sigma2: float, sigma_e2: float):

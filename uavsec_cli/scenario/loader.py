@@ -43,14 +43,17 @@ from .schema import (
     Channel,
     Disturbance,
     Eavesdropper,
+    EavesdropperRegion,
     Limits,
+    Robust,
     Scenario,
     Solver,
     User,
     Weights,
+    eavesdropper_regions,
 )
 
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")  # SPEC §11
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")  # the paper's Figs. 2-7, then ours
 
 # The tables of plain values, by TOML name.
 _TABLES: dict[str, type] = {
@@ -63,6 +66,7 @@ _TABLES: dict[str, type] = {
     "bcd": BCD,
     "solver": Solver,
     "disturbance": Disturbance,
+    "robust": Robust,
 }
 _SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(Scenario))
 
@@ -73,7 +77,8 @@ _FIELD_TYPES: dict[str, object] = {
     for name, hint in typing.get_type_hints(cls).items()
 }
 USERS_COUNT = "users.count"  # the special sweep key: the first K users
-SWEEPABLE = (*_FIELD_TYPES, USERS_COUNT)
+EVE_RADIUS = "eavesdroppers.error_radius_m"  # the special sweep key: every eavesdropper's error radius
+SWEEPABLE = (*_FIELD_TYPES, USERS_COUNT, EVE_RADIUS)
 # Bookkeeping, not physics: neither swept nor part of a case id.
 _BOOKKEEPING_KEYS = ("name", "figure", "methods", "seeds", "sweep")
 
@@ -93,6 +98,10 @@ _BOUNDS: dict[str, tuple[str, float]] = {
 _DB_KEYS = tuple(k for k, m in _META.items() if m["decibel"])
 _MAGNITUDE_KEYS = tuple(k for k, m in _META.items() if m["magnitude"])
 _CHOICES: dict[str, tuple[str, ...]] = {k: m["choices"] for k, m in _META.items() if m["choices"]}
+# The keys of one [[eavesdroppers]] table and their rules.
+_REGION_META: dict[str, Mapping[str, object]] = {f.name: f.metadata for f in dataclasses.fields(EavesdropperRegion)}
+# A true position counts as inside its disc up to this much round-off [m].
+DISC_TOLERANCE_M = 1e-9
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
@@ -132,12 +141,16 @@ def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Sc
     """
     with _in_file(source):
         _reject_unknown(data, _SCENARIO_KEYS, "")
+        if "eavesdropper" in data and "eavesdroppers" in data:
+            raise _error("eavesdroppers", "give either one [eavesdropper] table or [[eavesdroppers]] "
+                                          "tables, not both")
         base = Scenario(
             name=_parse_name(data.get("name", Scenario.name)),
             figure=_parse_figure(data.get("figure")),
             methods=_parse_methods(data.get("methods", list(Scenario.methods))),
             seeds=_parse_seeds(data.get("seeds", list(Scenario.seeds))),
             users=_parse_users(data.get("users")),
+            eavesdroppers=_parse_eavesdroppers(data.get("eavesdroppers")),
             **{name: _parse_table(name, cls, data.get(name, {})) for name, cls in _TABLES.items()},
         )
         scenario = dataclasses.replace(base, sweep=_parse_sweep(data.get("sweep", {}), base))
@@ -172,12 +185,32 @@ def case_id(scenario: Scenario, method: str, seed: int) -> str:
     Give it a scenario with the sweep point applied (``sweep == ()``), as
     in :attr:`Case.scenario`.
     """
-    physics = scenario_to_dict(scenario)
+    physics = _canonical_eavesdroppers(scenario, scenario_to_dict(scenario))
     for key in _BOOKKEEPING_KEYS:
         physics.pop(key, None)
     payload = {"method": method, "seed": seed, "scenario": physics}
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _canonical_eavesdroppers(scenario: Scenario, physics: dict[str, object]) -> dict[str, object]:
+    """The eavesdropper keys as they act on the flight, so that equal physics hashes equally.
+
+    One eavesdropper with radius 0 is the ``[eavesdropper]`` table, however it
+    was written; with every radius 0 the ``[robust]`` keys change nothing and
+    are left out; ``[eavesdropper]`` is left out when ``[[eavesdroppers]]``
+    replace it. Cases of a scenario without uncertainty keep the ids they had
+    before eavesdropper regions existed.
+    """
+    regions = eavesdropper_regions(scenario)
+    if all(r.error_radius_m == 0.0 for r in regions):
+        physics.pop("robust", None)
+    if len(regions) == 1 and regions[0].error_radius_m == 0.0:
+        physics["eavesdropper"] = {"position_m": list(regions[0].position_m)}
+        physics.pop("eavesdroppers", None)
+    else:
+        physics.pop("eavesdropper", None)
+    return physics
 
 
 def _sweep_points(scenario: Scenario) -> Iterator[tuple[tuple[str, object], ...]]:
@@ -200,15 +233,21 @@ def _apply_point(scenario: Scenario, point: tuple[tuple[str, object], ...]) -> S
 def scenario_to_dict(scenario: Scenario) -> dict[str, object]:
     """The resolved scenario as plain TOML-ready data (dicts, lists, scalars).
 
-    Every key is present, in schema order, except ``figure`` when it is None.
-    ``users`` is a list of tables and ``sweep`` a table of lists.
+    Every key is present, in schema order, except ``figure`` when it is None
+    and either ``eavesdropper`` or ``eavesdroppers`` (the one not in use).
+    ``users`` and ``eavesdroppers`` are lists of tables, ``sweep`` a table of lists.
     """
     data: dict[str, object] = {}
     for f in dataclasses.fields(Scenario):
         value = getattr(scenario, f.name)
-        if f.name == "figure" and value is None:
+        if (f.name == "figure" and value is None) or (f.name == "eavesdroppers" and not value):
+            continue
+        if f.name == "eavesdropper" and scenario.eavesdroppers:  # replaced by them: one or the other
             continue
         data[f.name] = {k: _plain(v) for k, v in value} if f.name == "sweep" else _plain(value)
+    for table in data.get("eavesdroppers", []):  # no true position given: TOML has no null
+        if table.get("true_position_m") is None:
+            table.pop("true_position_m", None)
     return data
 
 
@@ -436,6 +475,39 @@ def _parse_users(raw: object) -> tuple[User, ...]:
     return tuple(users)
 
 
+def _parse_eavesdroppers(raw: object) -> tuple[EavesdropperRegion, ...]:
+    """``[[eavesdroppers]]`` tables; no ``eavesdroppers`` key means the ``[eavesdropper]`` table.
+
+    Each key is checked by the rule in its field's metadata (schema.key);
+    that a true position lies in its disc is checked per sweep point.
+    """
+    if raw is None:
+        return ()
+    if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
+        raise _error("eavesdroppers", f"must be an array of tables ([[eavesdroppers]]), got {_show(raw, kind=True)}")
+    if not raw:
+        raise _error("eavesdroppers", "must list at least one eavesdropper")
+    regions = []
+    for i, table in enumerate(raw):
+        prefix = f"eavesdroppers[{i}]."
+        _reject_unknown(table, tuple(_REGION_META), prefix)
+        if "position_m" not in table:
+            raise _error(prefix + "position_m", "missing: every eavesdropper needs an estimated ground "
+                                                "position [x, y]")
+        values = {}
+        for name, value in table.items():
+            where = prefix + name
+            value = float(_as_float(value, where)) if name == "error_radius_m" else _as_vector(value, 2, where)
+            meta = _REGION_META[name]
+            if meta["ge"] is not None:
+                _check_bound(where, value, ">=", meta["ge"])
+            if meta["magnitude"]:
+                _check_magnitude(where, value)
+            values[name] = value
+        regions.append(EavesdropperRegion(**values))
+    return tuple(regions)
+
+
 def _parse_sweep(raw: object, base: Scenario) -> tuple[tuple[str, tuple], ...]:
     """``[sweep]``: dotted key -> non-empty list, each value checked like the key."""
     if not isinstance(raw, dict):
@@ -473,6 +545,11 @@ def _check_sweep_key(key: str, where: str) -> None:
 
 
 def _parse_sweep_value(key: str, raw: object, where: str, base: Scenario) -> object:
+    if key == EVE_RADIUS:
+        value = _as_float(raw, where)
+        _check_bound(where, value, ">=", _REGION_META["error_radius_m"]["ge"])
+        _check_magnitude(where, value)
+        return value
     if key != USERS_COUNT:
         return _parse_value(key, raw, where)
     count = _as_int(raw, where)
@@ -485,6 +562,9 @@ def _set_key(scenario: Scenario, key: str, value: object) -> Scenario:
     """One sweep value applied: ``table.field`` or ``users.count``."""
     if key == USERS_COUNT:
         return dataclasses.replace(scenario, users=scenario.users[:value])
+    if key == EVE_RADIUS:
+        regions = tuple(dataclasses.replace(r, error_radius_m=value) for r in eavesdropper_regions(scenario))
+        return dataclasses.replace(scenario, eavesdroppers=regions)
     table, name = key.split(".")
     return dataclasses.replace(scenario, **{table: dataclasses.replace(getattr(scenario, table), **{name: value})})
 
@@ -518,6 +598,19 @@ def _check_consistency(s: Scenario) -> None:
                 f"altitude {z!r} must lie in [limits.z_min_m, limits.z_max_m] = [{z_min!r}, {z_max!r}]",
             )
     _check_propulsion(s.uav)
+    _check_true_positions(s)
+
+
+def _check_true_positions(s: Scenario) -> None:
+    """Each given true position must lie in its eavesdropper's error disc."""
+    for i, r in enumerate(s.eavesdroppers):
+        if r.true_position_m is None:
+            continue
+        off = math.hypot(r.true_position_m[0] - r.position_m[0], r.true_position_m[1] - r.position_m[1])
+        if off > r.error_radius_m + DISC_TOLERANCE_M:
+            raise _error(f"eavesdroppers[{i}].true_position_m",
+                         f"lies {off:.6g} m from position_m, outside its error disc "
+                         f"(error_radius_m = {r.error_radius_m!r})")
 
 
 def _check_propulsion(uav: UAV) -> None:

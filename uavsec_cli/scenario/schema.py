@@ -28,6 +28,7 @@ DISTANCE_FORMS = ("linear", "squared")
 DISTURBANCE_MODELS = ("none", "gaussian", "wind")
 FORECASTS = ("none", "mean", "exact")
 SOLVER_METHODS = ("sdp", "vector")
+DESIGNS = ("auto", "nominal", "robust")
 
 
 def key(
@@ -124,9 +125,37 @@ class User:
 
 @dataclass(frozen=True)
 class Eavesdropper:
-    """The eavesdropper, the ``[eavesdropper]`` table."""
+    """The eavesdropper, the ``[eavesdropper]`` table: one, known exactly (the paper).
+
+    ``[[eavesdroppers]]`` tables (:class:`EavesdropperRegion`) replace it with
+    several, each with an error disc.
+    """
 
     position_m: Vec2 = key((1500.0, 250.0), unit="m", magnitude=True, doc="ground position (x, y); z = 0")
+
+
+@dataclass(frozen=True)
+class EavesdropperRegion:
+    """One eavesdropper of a ``[[eavesdroppers]]`` table: an estimate and a disc it lies in."""
+
+    position_m: Vec2 = key(unit="m", magnitude=True,
+                           doc="the estimated ground position (x, y), centre of the error disc; z = 0")
+    error_radius_m: float = key(0.0, unit="m", ge=0, magnitude=True,
+                                doc="radius of the disc around the estimate in which the eavesdropper lies")
+    true_position_m: Vec2 | None = key(None, unit="m", magnitude=True,
+                                       doc="where it really is, inside the disc; omitted: drawn uniformly "
+                                           "in the disc from the case's seed")
+
+
+@dataclass(frozen=True)
+class Robust:
+    """What the design protects against when eavesdroppers' positions are uncertain."""
+
+    design: str = key("auto", choices=DESIGNS,
+                      doc='"nominal" plans against the estimates, "robust" against every protected point '
+                          'of every disc; "auto": robust when any error radius > 0')
+    samples: int = key(9, ge=1, doc="protected points per disc of the robust design: its centre and "
+                                    "samples - 1 equally spaced on its rim")
 
 
 @dataclass(frozen=True)
@@ -204,6 +233,10 @@ class Scenario:
     channel: Channel = field(default_factory=Channel)
     users: tuple[User, ...] = key(DEFAULT_USERS, doc="the ground users, one [[users]] table each")
     eavesdropper: Eavesdropper = field(default_factory=Eavesdropper)
+    eavesdroppers: tuple[EavesdropperRegion, ...] = key(
+        (), doc="the eavesdroppers, one [[eavesdroppers]] table each; without any, [eavesdropper] "
+                "is the only one (error radius 0)")
+    robust: Robust = field(default_factory=Robust)
     weights: Weights = field(default_factory=Weights)
     mpc: MPC = field(default_factory=MPC)
     bcd: BCD = field(default_factory=BCD)
@@ -222,3 +255,18 @@ class Case:
     method: str
     seed: int
     swept: tuple[tuple[str, object], ...] = ()  # (("mpc.horizon", 5), ...)
+
+
+def eavesdropper_regions(scenario: Scenario) -> tuple[EavesdropperRegion, ...]:
+    """The eavesdroppers of a scenario: its ``[[eavesdroppers]]``, else ``[eavesdropper]`` with radius 0."""
+    if scenario.eavesdroppers:
+        return scenario.eavesdroppers
+    return (EavesdropperRegion(scenario.eavesdropper.position_m),)
+
+
+def robust_design(scenario: Scenario) -> bool:
+    """Whether the design protects every sampled point of each disc ("robust") or the estimates only."""
+    design = scenario.robust.design
+    if design == "auto":
+        return any(r.error_radius_m > 0 for r in eavesdropper_regions(scenario))
+    return design == "robust"

@@ -8,7 +8,8 @@ fixed, T_k(M) = c_k + Tr(H_k M) and I_k(M) = T_k - Tr(H_k W_k):
     rank one: delta (Tr M - u^H M u),   Tr M >= an_power_min_w.
 
 Only the concave log2 I_k and log2 E_k are replaced by tangents, which lie
-above them: both bounds are global and tight at M^n.
+above them: both bounds are global and tight at M^n. The bound of C_e,k is
+written for every protected eavesdropper position (as in P5.2).
 """
 
 from __future__ import annotations
@@ -28,22 +29,22 @@ class ArtificialNoiseProblem(Subproblem):
     stage = "P6"
 
     def _build(self) -> None:
-        K, N, H = self.K, self.N, self.H
+        K, N, H, P = self.K, self.N, self.H, self.P
         self.M, cons = [], []  # M[j]: real 2N x 2N embedding of M_j
         for j in range(H):
             X, structure = real_psd_variable(N, name=f"M{j}")
             self.M.append(X)
             cons += structure
-        self.Z = [cp.Variable(K + 1) for _ in range(H)]  # Tr(H_k M), then Tr(G M)
+        self.Z = [cp.Variable(K + P) for _ in range(H)]  # Tr(H_k M), then Tr(G_p M)
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         p = self.par = {
-            "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
+            "A": cp.Parameter((H * (K + P), 2 * N * N)),  # real_rows of H_jk, then G_jp
             "U": cp.Parameter((H, 2 * N * N)),  # real_rows of delta u_j u_j^H
             "c": cp.Parameter((H, K)),  # sum_r Tr(H_k W_r) + 1
             "invI": cp.Parameter((H, K), nonneg=True),
             "kapI": cp.Parameter((H, K)),
-            "invE": cp.Parameter((H, K), nonneg=True),
-            "kapE": cp.Parameter((H, K)),
+            "invE": cp.Parameter((H * P, K), nonneg=True),  # row j P + p: point p of slot j
+            "kapE": cp.Parameter((H * P, K)),
             "budget": cp.Parameter(H, nonneg=True),  # cap on Tr M_j
             "an_min": cp.Parameter(nonneg=True),
             "w_tx": cp.Parameter(nonneg=True),
@@ -51,7 +52,7 @@ class ArtificialNoiseProblem(Subproblem):
         }
         cost = 0
         # The bounds' right-hand sides and the rank term's linear part, kept for tests.
-        self.rate_lb, self.eve_ub, self.rank_lin = [], [], []
+        self.rate_lb, self.eve_ub, self.eve_ub_points, self.rank_lin = [], [], [], []  # eve_ub: first point
         for j in range(H):
             Mj, Z = self.M[j], self.Z[j]
             trM = cp.trace(Mj[:N, :N])
@@ -59,11 +60,13 @@ class ArtificialNoiseProblem(Subproblem):
             self.rank_lin.append(p["U"][j] @ left)
             self.rate_lb.append(cp.log(p["c"][j] + Z[:K]) / LN2
                                 - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j])
-            self.eve_ub.append(p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2)
+            self.eve_ub_points.append([p["invE"][j * P + e] * Z[K + e] + p["kapE"][j * P + e]
+                                       - cp.log(Z[K + e] + 1.0) / LN2 for e in range(P)])
+            self.eve_ub.append(self.eve_ub_points[j][0])
             cons += [
-                Z == p["A"][j * (K + 1):(j + 1) * (K + 1)] @ left,
+                Z == p["A"][j * (K + P):(j + 1) * (K + P)] @ left,
                 self.Rv[j] <= self.rate_lb[j],
-                self.Cv[j] >= self.eve_ub[j],
+                *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
                 trM >= p["an_min"],
                 trM <= p["budget"][j],
             ]
@@ -71,25 +74,30 @@ class ArtificialNoiseProblem(Subproblem):
         self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
-        p, H = self.par, self.H
-        Hk, G = normalised_channels(it, data)
+        p, H, P = self.par, self.H, self.P
+        Hk, Gs = normalised_channels(it, data)
         Pn = _traces(Hk, it.W)  # (H, K, K)
         own = np.einsum("jkk->jk", Pn)
         c = Pn.sum(axis=2) + 1.0
         bM = np.real(np.einsum("jkab,jba->jk", Hk, it.M))
         In = c - own + bM
-        e = np.real(np.einsum("jab,jkba->jk", G, it.W))
-        f = np.real(np.einsum("jab,jba->j", G, it.M))
-        En = e + f[:, None] + 1.0
+        invE, kapE = [], []
+        for G in Gs:  # each protected point's tangent of log2 E_k
+            e = np.real(np.einsum("jab,jkba->jk", G, it.W))
+            f = np.real(np.einsum("jab,jba->j", G, it.M))
+            En = e + f[:, None] + 1.0
+            invE.append(1.0 / (En * LN2))
+            kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
         u, _ = principal(it.M)  # (H, N)
         U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
-        p["A"].value = real_rows(np.concatenate([Hk, G[:, None]], axis=1)).reshape(H * (self.K + 1), -1)
+        p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
+            H * (self.K + P), -1)
         p["U"].value = real_rows(U)
         p["c"].value = c
         p["invI"].value = 1.0 / (In * LN2)
         p["kapI"].value = -(c - own) / (In * LN2) - np.log2(In) + 1.0 / LN2
-        p["invE"].value = 1.0 / (En * LN2)
-        p["kapE"].value = np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2
+        p["invE"].value = np.stack(invE, axis=1).reshape(H * P, self.K)
+        p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, self.K)
         tr_W = np.real(np.einsum("jkii->j", it.W))
         p["budget"].value = np.maximum(data.an_min_w, transmit_budget(it, data) - tr_W)
         p["an_min"].value = data.an_min_w
@@ -103,8 +111,8 @@ class ArtificialNoiseProblem(Subproblem):
 
     def load_point(self, M: np.ndarray) -> None:
         """Assign M (H, N, N) and its traces to the variables, to evaluate the bounds there."""
-        N, K = self.N, self.K
+        N, K, P = self.N, self.K, self.P
         for j in range(self.H):
             X = real_embedding(M[j])
             self.M[j].value = X
-            self.Z[j].value = self.par["A"].value[j * (K + 1):(j + 1) * (K + 1)] @ X[:, :N].flatten(order="F")
+            self.Z[j].value = self.par["A"].value[j * (K + P):(j + 1) * (K + P)] @ X[:, :N].flatten(order="F")

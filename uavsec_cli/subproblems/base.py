@@ -213,8 +213,9 @@ class Subproblem:
     stage = ""
     attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
 
-    def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
+    def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, points: int = 1, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse
+        self.P = points  # eavesdropper positions protected (CaseData.eve_points): one bound of C_e,k each
         self.shape = shape
         self._build()
         assert self.problem.is_dpp(), f"{type(self).__name__} is not DPP"

@@ -11,6 +11,11 @@ T_k = sum_r Tr(H_k W_r) + Tr(H_k M) + 1 and I_k = T_k - Tr(H_k W_k)
 
 Auxiliary variables carry every trace and every rate bound, so that parameters
 only multiply parameter-free expressions (DPP).
+
+With several protected eavesdropper positions p (uncertain or several
+eavesdroppers, docs/uncertainty.md) the bound of C_e,k is written once per
+point, each with its own G_p, and C_e,k's variable lies above all of them: the
+rate constraint and the secrecy term count the worst point.
 """
 
 from __future__ import annotations
@@ -31,12 +36,12 @@ def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
     return np.maximum(0.0, np.minimum(data.p_tx_max_w, data.p_max_w - fly))
 
 
-def normalised_channels(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray]:
-    """H_{j,k}/sigma^2 (H, K, N, N) and G_j/sigma_e^2 (H, N, N) at the slot-start positions."""
+def normalised_channels(it: Iterate, data: CaseData) -> tuple[np.ndarray, list[np.ndarray]]:
+    """H_{j,k}/sigma^2 (H, K, N, N), and G_{j,p}/sigma_e^2 (H, N, N) for each protected point p (a list)."""
     q = it.q[: it.v.shape[0]]
     Hk = gram(data.user_rows(q)) / data.sigma2
-    G = gram(data.eve_row(q)) / data.sigma_e2
-    return Hk, G
+    Gs = [gram(row) / data.sigma_e2 for row in data.eve_rows(q)]
+    return Hk, Gs
 
 
 def _traces(Hk: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -50,7 +55,7 @@ class BeamformingProblem(Subproblem):
     stage = "P5"
 
     def _build(self) -> None:
-        K, N, H = self.K, self.N, self.H
+        K, N, H, P = self.K, self.N, self.H, self.P
         self.W, cons = [], []  # W[j][k]: real 2N x 2N embedding of W_{j,k}
         for j in range(H):
             row = []
@@ -59,60 +64,68 @@ class BeamformingProblem(Subproblem):
                 row.append(X)
                 cons += structure
             self.W.append(row)
-        # Z[j][r][k] = Tr(H_jk W_jr) for k < K; Z[j][r][K] = Tr(G_j W_jr).
-        self.Z = [[cp.Variable(K + 1) for _ in range(K)] for _ in range(H)]
+        # Z[j][r][k] = Tr(H_jk W_jr) for k < K; Z[j][r][K + p] = Tr(G_jp W_jr).
+        self.Z = [[cp.Variable(K + P) for _ in range(K)] for _ in range(H)]
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         p = self.par = {
             # One parameter per kind, sliced per slot: fewer, larger updates per solve.
-            "A": cp.Parameter((H * (K + 1), 2 * N * N)),  # real_rows of H_jk, then G_j
+            "A": cp.Parameter((H * (K + P), 2 * N * N)),  # real_rows of H_jk, then G_jp
             "U": cp.Parameter((H * K, 2 * N * N)),  # real_rows of delta u_jk u_jk^H
             "b1": cp.Parameter((H, K)),  # Tr(H_k M) + 1
             "invI": cp.Parameter((H, K), nonneg=True),
             "kapI": cp.Parameter((H, K)),
-            "invE": cp.Parameter((H, K), nonneg=True),
-            "kapE": cp.Parameter((H, K)),
+            "invE": cp.Parameter((H * P, K), nonneg=True),  # row j P + p: point p of slot j
+            "kapE": cp.Parameter((H * P, K)),
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k Tr W_jk
             "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max + delta
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cost = 0
-        # The bounds' right-hand sides and the rank term's linear part, kept for tests.
-        self.rate_lb, self.eve_ub, self.rank_lin = [], [], []
+        # The bounds' right-hand sides and the rank term's linear part, kept for tests;
+        # eve_ub[j] is the first protected point's, eve_ub_points[j][p] every point's.
+        self.rate_lb, self.eve_ub, self.eve_ub_points, self.rank_lin = [], [], [], []
         for j in range(H):
             tr = cp.hstack([cp.trace(w[:N, :N]) for w in self.W[j]])
             Y = cp.vstack([self.Z[j][r][:K] for r in range(K)])  # Y[r, k]
             total = cp.sum(Y, axis=0)
             own = cp.hstack([Y[k, k] for k in range(K)])
-            eve = cp.hstack([self.Z[j][k][K] for k in range(K)])
-            A_j = p["A"][j * (K + 1):(j + 1) * (K + 1)]
+            A_j = p["A"][j * (K + P):(j + 1) * (K + P)]
             self.rank_lin.append(cp.hstack([p["U"][j * K + k] @ real_left_block(self.W[j][k], N)
                                             for k in range(K)]))
             for r in range(K):
                 cons.append(self.Z[j][r] == A_j @ real_left_block(self.W[j][r], N))
             self.rate_lb.append(cp.log(total + p["b1"][j]) / LN2
                                 - cp.multiply(p["invI"][j], total - own) + p["kapI"][j])
-            self.eve_ub.append(cp.multiply(p["invE"][j], eve) + p["kapE"][j])
-            cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], cp.sum(tr) <= p["budget"][j]]
+            self.eve_ub_points.append([
+                cp.multiply(p["invE"][j * P + e], cp.hstack([self.Z[j][k][K + e] for k in range(K)]))
+                + p["kapE"][j * P + e] for e in range(P)])
+            self.eve_ub.append(self.eve_ub_points[j][0])
+            cons += [self.Rv[j] <= self.rate_lb[j], *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
+                     cp.sum(tr) <= p["budget"][j]]
             cost += p["w_tx"] * cp.sum(tr) - cp.sum(self.rank_lin[j])
         self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
-        p, K, H = self.par, self.K, self.H
-        Hk, G = normalised_channels(it, data)
+        p, K, H, P = self.par, self.K, self.H, self.P
+        Hk, Gs = normalised_channels(it, data)
         Pn = _traces(Hk, it.W)  # (H, K, K)
         bM = np.real(np.einsum("jkab,jba->jk", Hk, it.M))
         In = Pn.sum(axis=2) - np.einsum("jkk->jk", Pn) + bM + 1.0
-        f = np.real(np.einsum("jab,jba->j", G, it.M))
-        En = np.real(np.einsum("jab,jkba->jk", G, it.W)) + f[:, None] + 1.0
+        invE, kapE = [], []
+        for G in Gs:  # each protected point's tangent of log2 E_k
+            f = np.real(np.einsum("jab,jba->j", G, it.M))
+            En = np.real(np.einsum("jab,jkba->jk", G, it.W)) + f[:, None] + 1.0
+            invE.append(1.0 / (En * LN2))
+            kapE.append(np.log2(En) + (f[:, None] + 1.0) / (En * LN2) - 1.0 / LN2 - np.log2(f + 1.0)[:, None])
         u, _ = principal(it.W)  # (H, K, N)
         U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
-        p["A"].value = real_rows(np.concatenate([Hk, G[:, None]], axis=1)).reshape(H * (K + 1), -1)
+        p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(H * (K + P), -1)
         p["U"].value = real_rows(U).reshape(H * K, -1)
         p["b1"].value = bM + 1.0
         p["invI"].value = 1.0 / (In * LN2)
         p["kapI"].value = -(bM + 1.0) / (In * LN2) - np.log2(In) + 1.0 / LN2
-        p["invE"].value = 1.0 / (En * LN2)
-        p["kapE"].value = np.log2(En) + (f[:, None] + 1.0) / (En * LN2) - 1.0 / LN2 - np.log2(f + 1.0)[:, None]
+        p["invE"].value = np.stack(invE, axis=1).reshape(H * P, K)
+        p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
@@ -127,7 +140,7 @@ class BeamformingProblem(Subproblem):
         """Assign W (H, K, N, N) and its traces to the variables, to evaluate the bounds there."""
         N = self.N
         for j in range(self.H):
-            A_j = self.par["A"].value[j * (self.K + 1):(j + 1) * (self.K + 1)]
+            A_j = self.par["A"].value[j * (self.K + self.P):(j + 1) * (self.K + self.P)]
             for r in range(self.K):
                 X = real_embedding(W[j, r])
                 self.W[j][r].value = X

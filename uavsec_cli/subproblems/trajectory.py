@@ -10,7 +10,9 @@ F_X(u) = log2(1 + X gamma u^(-alpha/2)) (noise-normalised, u in km^2), and
 
 with L the tangent of |q - q_k|^2 at q^n, F_X(e^s) a log-sum-exp in s, and the
 propulsion power replaced by its upper bound P_ub (SPEC §3). The rates of slot
-0 are fixed by the measured position and do not appear.
+0 are fixed by the measured position and do not appear. The bound of C_e,k is
+written for every protected eavesdropper position p (its own s'_p and tangent),
+and C_e,k's variable lies above all of them: the worst point counts.
 """
 
 from __future__ import annotations
@@ -97,38 +99,48 @@ class TrajectoryProblem(Subproblem):
         self.problem = cp.Problem(cp.Minimize(cost), cons)
 
     def _rate_terms(self, cons, p, K, S):
-        """Bounds of R_k and C_e,k for horizon slots 1..H-1 at positions pos[0..S-1]."""
+        """Bounds of R_k and C_e,k for horizon slots 1..H-1 at positions pos[0..S-1].
+
+        Eavesdropper parameters and s_e have one row per slot and protected point, j P + e.
+        """
+        P = self.P
         p.update({
             "slope_u": cp.Parameter((S, K), nonneg=True), "lin_u": cp.Parameter((S * K, 3)),
             "k_u": cp.Parameter((S, K)), "lnB": cp.Parameter((S, K)),
             "Lc_u": cp.Parameter((S * K, 3)), "L0_u": cp.Parameter((S, K)),
             "half_a_u": cp.Parameter(nonneg=True), "half_a_e": cp.Parameter(nonneg=True),
-            "slope_e": cp.Parameter(S, nonneg=True), "lin_e": cp.Parameter((S, 3)),
-            "k_e": cp.Parameter(S), "lnA": cp.Parameter((S, K)),
-            "Lc_e": cp.Parameter((S, 3)), "L0_e": cp.Parameter(S),
+            "slope_e": cp.Parameter(S * P, nonneg=True), "lin_e": cp.Parameter((S * P, 3)),
+            "k_e": cp.Parameter(S * P), "lnA": cp.Parameter((S * P, K)),
+            "Lc_e": cp.Parameter((S * P, 3)), "L0_e": cp.Parameter(S * P),
         })
         s_u = cp.Variable((S, K))
-        s_e = cp.Variable(S)
+        s_e = cp.Variable(S * P)
         self._rate_variables(S)  # Rv, Cv and their slacks sr, sc
         self.s_u, self.s_e = s_u, s_e
-        # The bounds' right-hand sides [j][k], kept for tests: R_k >= rate_lb, C_e,k <= eve_ub.
+        # The bounds' right-hand sides [j][k], kept for tests: R_k >= rate_lb, C_e,k <= eve_ub
+        # (the first protected point; eve_ub_points[j][k][e] every point's).
         self.rate_lb = [[None] * K for _ in range(S)]
         self.eve_ub = [[None] * K for _ in range(S)]
+        self.eve_ub_points = [[None] * K for _ in range(S)]
         for j in range(S):
             x = self.pos[j]
             sq = cp.sum_squares(x)
-            cons.append(s_e[j] <= cp.log(p["Lc_e"][j] @ x + p["L0_e"][j]))
+            for e in range(P):
+                r = j * P + e
+                cons.append(s_e[r] <= cp.log(p["Lc_e"][r] @ x + p["L0_e"][r]))
             for k in range(K):
                 self.rate_lb[j][k] = (
                     -p["slope_u"][j, k] * sq + p["lin_u"][j * K + k] @ x + p["k_u"][j, k]
                     - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2)
-                self.eve_ub[j][k] = (
-                    cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
-                    + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j])
+                self.eve_ub_points[j][k] = [
+                    cp.log_sum_exp(cp.hstack([0.0, p["lnA"][r, k] - p["half_a_e"] * s_e[r]])) / LN2
+                    + p["slope_e"][r] * sq - p["lin_e"][r] @ x + p["k_e"][r]
+                    for r in range(j * P, (j + 1) * P)]
+                self.eve_ub[j][k] = self.eve_ub_points[j][k][0]
                 cons += [
                     s_u[j, k] <= cp.log(p["Lc_u"][j * K + k] @ x + p["L0_u"][j, k]),
                     self.Rv[j, k] <= self.rate_lb[j][k],
-                    self.Cv[j, k] >= self.eve_ub[j][k],
+                    *[self.Cv[j, k] >= ub for ub in self.eve_ub_points[j][k]],
                 ]
         rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
         cons += rate_cons
@@ -168,7 +180,6 @@ class TrajectoryProblem(Subproblem):
         p, S = self.par, self.H - 1
         xn = it.q[1:S + 1] / KM  # (S, 3)
         users = data.users / KM
-        eve = data.eve / KM
         W, M = it.W[1:S + 1], it.M[1:S + 1]
         # Frozen steering at the iterate: a[j,k,r] = |hbar_k^H w_r|^2, b[j,k] = hbar_k^H M hbar_k.
         hb = data.user_steering(it.q[1:S + 1])  # (S, K, N)
@@ -192,22 +203,27 @@ class TrajectoryProblem(Subproblem):
         p["L0_u"].value = u_n - np.sum(Lc * xn[:, None, :], axis=-1)
         p["half_a_u"].value = data.alpha_user / 2.0
         p["half_a_e"].value = data.alpha_eve / 2.0
-        # Eavesdropper: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M gbar.
-        gb = data.eve_steering(it.q[1:S + 1])  # (S, N)
-        ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
-        be = np.maximum(received_power(gb, M), 0.0)
+        # Eavesdropper, per protected point: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M gbar.
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
         ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
-        ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
-        fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve, ln_gamma_e)
-        slope_e = -dB
-        p["slope_e"].value = slope_e
-        p["lin_e"].value = 2.0 * slope_e[:, None] * eve[None]
-        p["k_e"].value = slope_e * np.sum(eve**2) - slope_e * ue_n - fB
-        p["lnA"].value = np.log(np.maximum((ae + be[:, None]) * gamma_e, TINY))
-        Lce = 2.0 * (xn - eve)
-        p["Lc_e"].value = Lce
-        p["L0_e"].value = ue_n - np.sum(Lce * xn, axis=-1)
+        rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
+        for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1:S + 1])):  # gb (S, N)
+            eve = point / KM
+            ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
+            be = np.maximum(received_power(gb, M), 0.0)
+            ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
+            fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve, ln_gamma_e)
+            slope_e = -dB
+            Lce = 2.0 * (xn - eve)
+            rows["slope_e"].append(slope_e)
+            rows["lin_e"].append(2.0 * slope_e[:, None] * eve[None])
+            rows["k_e"].append(slope_e * np.sum(eve**2) - slope_e * ue_n - fB)
+            rows["lnA"].append(np.log(np.maximum((ae + be[:, None]) * gamma_e, TINY)))
+            rows["Lc_e"].append(Lce)
+            rows["L0_e"].append(ue_n - np.sum(Lce * xn, axis=-1))
+        for name, per_point in rows.items():  # row j P + e
+            stacked = np.stack(per_point, axis=1)
+            p[name].value = stacked.reshape((S * self.P,) + stacked.shape[2:])
 
     def step(self, it: Iterate, data: CaseData, v_prev=None):
         """As Subproblem.step, with the velocity applied before the horizon (19d)."""
