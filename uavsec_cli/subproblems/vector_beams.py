@@ -36,6 +36,9 @@ log2(1 + (2t - 1) x^n) in the own beam and is -inf once the interference
 exceeds I^n (1 + 2x^n)/x^n (about 2 I^n): measured on the quickstart it ends
 3 % below the SDP's mean secrecy, against 0.3 % for "log_sinr" (README).
 
+With several protected eavesdropper positions the bound of C_e,k is written
+once per point and C_e,k's variable lies above all of them (as in P5.2).
+
 All bounds are global and tight at w^n. The variables are real: x_j = [Re w; Im w]
 (2N x K), so cvxpy does no complex unpacking per solve, and a complex row r
 acts through the real 2 x 2N matrix [[Re r, -Im r], [Im r, Re r]]. Every
@@ -56,10 +59,11 @@ from .beamforming import transmit_budget
 RATE_BOUNDS = ("log_sinr", "qol")
 
 
-def normalised_rows(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray]:
-    """h_{j,k}^H / sigma (H, K, N) and g_j^H / sigma_e (H, N) at the slot-start positions."""
+def normalised_rows(it: Iterate, data: CaseData) -> tuple[np.ndarray, list[np.ndarray]]:
+    """h_{j,k}^H / sigma (H, K, N), and g_{j,p}^H / sigma_e (H, N) for each protected point p (a list)."""
     q = it.q[: it.v.shape[0]]
-    return data.user_rows(q) / np.sqrt(data.sigma2), data.eve_row(q) / np.sqrt(data.sigma_e2)
+    return (data.user_rows(q) / np.sqrt(data.sigma2),
+            [row / np.sqrt(data.sigma_e2) for row in data.eve_rows(q)])
 
 
 def received(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -110,7 +114,7 @@ class VectorBeamformingProblem(Subproblem):
     # solver-time advantage (4.1x -> 2.8x at N = 4, 36x -> 21x at N = 8).
 
     def _build(self) -> None:
-        K, N, H = self.K, self.N, self.H
+        K, N, H, P = self.K, self.N, self.H, self.P
         self.rate_bound = self.shape.get("rate_bound", "log_sinr")
         if self.rate_bound not in RATE_BOUNDS:
             raise ValueError(f"rate_bound must be one of {RATE_BOUNDS}, not {self.rate_bound!r}")
@@ -127,8 +131,9 @@ class VectorBeamformingProblem(Subproblem):
             "Bi": cp.Parameter((2 * H * K, 2 * N)),
             "beta": cp.Parameter((H, K), nonneg=True),  # x^n / ((1 + x^n) ln2) (log_sinr only)
             "kL": cp.Parameter((H, K)),
-            "Ge": cp.Parameter((2 * H * K, 2 * N)),  # sqrt(1 / ((1 + x^n)(F + 1) ln2)) g^H
-            "kapE": cp.Parameter((H, K)),
+            # sqrt(1 / ((1 + x^n)(F + 1) ln2)) g_p^H: rows 2((j P + p) K + k) + {0, 1}
+            "Ge": cp.Parameter((2 * H * P * K, 2 * N)),
+            "kapE": cp.Parameter((H * P, K)),  # row j P + p
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k |w_jk|^2
             "w_tx": cp.Parameter(nonneg=True),  # varpi_4 / P_tx,max
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
@@ -136,17 +141,20 @@ class VectorBeamformingProblem(Subproblem):
         cons, cost = [], 0
         # The bounds' right-hand sides, kept for tests; s_hat[j] = Re(l_jk w_jk) (log_sinr),
         # sinr_lb[j] the tangent of |a|^2/I (qol).
-        self.rate_lb, self.eve_ub, self.s_hat, self.sinr_lb = [], [], [], []
+        # eve_ub[j] is the first protected point's bound, eve_ub_points[j][p] every point's.
+        self.rate_lb, self.eve_ub, self.eve_ub_points, self.s_hat, self.sinr_lb = [], [], [], [], []
         for j in range(H):
             x = self.x[j]
-            lin, interference, eve = [], [], []
+            lin, interference, eve = [], [], [[] for _ in range(P)]
             for k in range(K):
                 row = j * K + k
                 amp = slice(2 * row, 2 * row + 2)
                 others = [r for r in range(K) if r != k]
                 lin.append(p["lin"][row] @ x[:, k])
                 interference.append(cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0))
-                eve.append(cp.sum_squares(p["Ge"][amp] @ x[:, k]))
+                for e in range(P):
+                    ge = 2 * ((j * P + e) * K + k)
+                    eve[e].append(cp.sum_squares(p["Ge"][ge:ge + 2] @ x[:, k]))
             lin, interference = cp.hstack(lin), cp.hstack(interference)
             if log_sinr:
                 self.s_hat.append(lin)
@@ -155,15 +163,17 @@ class VectorBeamformingProblem(Subproblem):
             else:
                 self.sinr_lb.append(2.0 * lin - interference + p["kL"][j])  # the tangent of |a|^2/I
                 self.rate_lb.append(cp.log(1.0 + self.sinr_lb[j]) / LN2)
-            self.eve_ub.append(cp.hstack(eve) + p["kapE"][j])
+            self.eve_ub_points.append([cp.hstack(eve[e]) + p["kapE"][j * P + e] for e in range(P)])
+            self.eve_ub.append(self.eve_ub_points[j][0])
             power = cp.sum_squares(x)
-            cons += [self.Rv[j] <= self.rate_lb[j], self.Cv[j] >= self.eve_ub[j], power <= p["budget"][j]]
+            cons += [self.Rv[j] <= self.rate_lb[j], *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
+                     power <= p["budget"][j]]
             cost += p["w_tx"] * power
         self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
-        p, H, K = self.par, self.H, self.K
-        h, g = normalised_rows(it, data)  # (H, K, N), (H, N)
+        p, H, K, P = self.par, self.H, self.K, self.P
+        h, gs = normalised_rows(it, data)  # (H, K, N), a list of (H, N)
         w = rank_one_vector(it.W)  # (H, K, N)
         amp = np.einsum("jka,jra->jkr", h, w)  # h_jk^H w_jr
         own = np.einsum("jkk->jk", amp)  # a^n
@@ -188,11 +198,15 @@ class VectorBeamformingProblem(Subproblem):
             p["kL"].value = -coef * (bM + 1.0)
         p["lin"].value = real_part_row(lin).reshape(H * K, -1)
         p["Bi"].value = amplitude_rows(np.sqrt(coef)[..., None] * h).reshape(2 * H * K, -1)
-        f = received(g, it.M)  # |g^H m|^2
-        xe = np.abs(np.einsum("ja,jka->jk", g, w)) ** 2 / (f[:, None] + 1.0)
-        invE = 1.0 / ((1.0 + xe) * (f[:, None] + 1.0) * LN2)
-        p["Ge"].value = amplitude_rows(np.sqrt(invE)[..., None] * g[:, None]).reshape(2 * H * K, -1)
-        p["kapE"].value = np.log2(1.0 + xe) - xe / ((1.0 + xe) * LN2)
+        Ge, kapE = [], []
+        for g in gs:  # each protected point's tangent
+            f = received(g, it.M)  # |g^H m|^2
+            xe = np.abs(np.einsum("ja,jka->jk", g, w)) ** 2 / (f[:, None] + 1.0)
+            invE = 1.0 / ((1.0 + xe) * (f[:, None] + 1.0) * LN2)
+            Ge.append(amplitude_rows(np.sqrt(invE)[..., None] * g[:, None]))  # (H, K, 2, 2N)
+            kapE.append(np.log2(1.0 + xe) - xe / ((1.0 + xe) * LN2))
+        p["Ge"].value = np.stack(Ge, axis=1).reshape(2 * H * P * K, -1)
+        p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
         p["w_tx"].value = data.w_transmit / data.p_tx_max_w

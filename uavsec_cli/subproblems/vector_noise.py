@@ -21,6 +21,10 @@ iterate below it (e.g. m^n = 0, whose tangent 0 >= floor is infeasible) the
 floor's tangent is taken at m^n scaled up to the floor, or at the AN aimed at
 the eavesdropper if m^n = 0: still an inner bound of the true constraint.
 
+With several protected eavesdropper positions the bound of C_e,k is written
+once per point (each with its own u = g_p^H m) and C_e,k's variable lies
+above all of them (as in P6.1).
+
 After the solve, AN above the floor is lowered to the floor in every slot
 where that lowers the exact Phi (the slots decouple once q and W are fixed,
 so the step stays monotone). The floor's tangent is an inner bound that
@@ -80,7 +84,7 @@ class VectorNoiseProblem(Subproblem):
     stage = "P6"
 
     def _build(self) -> None:
-        K, N, H = self.K, self.N, self.H
+        K, N, H, P = self.K, self.N, self.H, self.P
         self.x = [cp.Variable(2 * N, name=f"m{j}") for j in range(H)]  # [Re m_j; Im m_j]
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         # Row (j, k) of a Re-row parameter is row j K + k; of an amplitude parameter rows 2(j K + k) + {0, 1}.
@@ -89,10 +93,11 @@ class VectorNoiseProblem(Subproblem):
             "c0": cp.Parameter((H, K)),  # c_k - |z^n|^2
             "Bi": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(I^n ln2)) h_jk^H
             "kapI": cp.Parameter((H, K)),
-            "Ge": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(E^n ln2)) g_j^H
-            "kapE": cp.Parameter((H, K)),
-            "Lu": cp.Parameter((H, 2 * N)),  # Re-rows of conj(u^n) g_j^H
-            "f0": cp.Parameter(H),  # 1 - |u^n|^2
+            # amplitude rows of sqrt(1/(E^n ln2)) g_jp^H: rows 2((j P + p) K + k) + {0, 1}
+            "Ge": cp.Parameter((2 * H * P * K, 2 * N)),
+            "kapE": cp.Parameter((H * P, K)),  # row j P + p
+            "Lu": cp.Parameter((H * P, 2 * N)),  # Re-rows of conj(u^n) g_jp^H
+            "f0": cp.Parameter(H * P),  # 1 - |u^n|^2
             "cm": cp.Parameter((H, 2 * N)),  # [Re m^; Im m^]: cm x = Re(m^H m); 0 without floor
             "km": cp.Parameter(H),  # -|m^|^2, 0 without floor
             "budget": cp.Parameter(H, nonneg=True),  # cap on |m_j|^2
@@ -101,21 +106,28 @@ class VectorNoiseProblem(Subproblem):
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cons, cost = [], 0
-        self.rate_lb, self.eve_ub, self.an_lb = [], [], []  # kept for tests
+        # kept for tests; eve_ub[j] is the first protected point's bound, eve_ub_points[j][p] every point's
+        self.rate_lb, self.eve_ub, self.eve_ub_points, self.an_lb = [], [], [], []
         for j in range(H):
             x = self.x[j]
             amp = [slice(2 * (j * K + k), 2 * (j * K + k) + 2) for k in range(K)]
             log_T = cp.log(p["c0"][j] + 2.0 * (p["Lz"][j * K:(j + 1) * K] @ x)) / LN2
             tan_I = cp.hstack([cp.sum_squares(p["Bi"][a] @ x) for a in amp])
-            tan_E = cp.hstack([cp.sum_squares(p["Ge"][a] @ x) for a in amp])
-            log_F = cp.log(p["f0"][j] + 2.0 * (p["Lu"][j] @ x)) / LN2
             self.rate_lb.append(log_T - tan_I + p["kapI"][j])
-            self.eve_ub.append(tan_E + p["kapE"][j] - log_F)
+            points = []
+            for e in range(P):
+                r = j * P + e
+                tan_E = cp.hstack([cp.sum_squares(p["Ge"][2 * (r * K + k):2 * (r * K + k) + 2] @ x)
+                                   for k in range(K)])
+                log_F = cp.log(p["f0"][r] + 2.0 * (p["Lu"][r] @ x)) / LN2
+                points.append(tan_E + p["kapE"][r] - log_F)
+            self.eve_ub_points.append(points)
+            self.eve_ub.append(points[0])
             self.an_lb.append(2.0 * (p["cm"][j] @ x) + p["km"][j])
             power = cp.sum_squares(x)
             cons += [
                 self.Rv[j] <= self.rate_lb[j],
-                self.Cv[j] >= self.eve_ub[j],
+                *[self.Cv[j] >= ub for ub in points],
                 self.an_lb[j] >= p["an_min"],
                 power <= p["budget"][j],
             ]
@@ -123,8 +135,9 @@ class VectorNoiseProblem(Subproblem):
         self.problem = self._elastic_problem(cost, cons)
 
     def _set(self, it: Iterate, data: CaseData) -> None:
-        p, H, K = self.par, self.H, self.K
-        h, g = normalised_rows(it, data)  # (H, K, N), (H, N)
+        p, H, K, n_pts = self.par, self.H, self.K, self.P
+        h, gs = normalised_rows(it, data)  # (H, K, N), a list of (H, N)
+        g = gs[0]  # the first protected point: where AN is aimed when there is none to scale
         m = rank_one_vector(it.M)  # (H, N)
         # the fixed beams enter through W itself (exact for any W; |h^H w|^2 for W = w w^H)
         P = received(h[:, :, None], it.W[:, None])  # (H, K, K): P[j, k, r] = |h_jk^H w_jr|^2
@@ -132,10 +145,16 @@ class VectorNoiseProblem(Subproblem):
         c = P.sum(axis=2) + 1.0
         d = c - own
         z = np.einsum("jka,ja->jk", h, m)
-        u = np.einsum("ja,ja->j", g, m)
         In = d + np.abs(z) ** 2  # >= 1
-        e = received(g[:, None], it.W)  # (H, K)
-        En = e + 1.0 + np.abs(u)[:, None] ** 2
+        Ge, kapE, Lu, f0 = [], [], [], []
+        for gp in gs:  # each protected point's bounds
+            u = np.einsum("ja,ja->j", gp, m)
+            e = received(gp[:, None], it.W)  # (H, K)
+            En = e + 1.0 + np.abs(u)[:, None] ** 2
+            Ge.append(amplitude_rows(np.sqrt(1.0 / (En * LN2))[..., None] * gp[:, None]))  # (H, K, 2, 2N)
+            kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
+            Lu.append(real_part_row(np.conj(u)[:, None] * gp))
+            f0.append(1.0 - np.abs(u) ** 2)
         an_min = data.an_min_w
         floor = an_min > 0.0  # without a floor its tangent is switched off: 0 >= 0
         m_hat = floor_expansion_point(m, g, an_min) if floor else np.zeros_like(m)
@@ -145,10 +164,10 @@ class VectorNoiseProblem(Subproblem):
         p["c0"].value = c - np.abs(z) ** 2
         p["Bi"].value = amplitude_rows(np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(2 * H * K, -1)
         p["kapI"].value = -d / (In * LN2) - np.log2(In) + 1.0 / LN2
-        p["Ge"].value = amplitude_rows(np.sqrt(1.0 / (En * LN2))[..., None] * g[:, None]).reshape(2 * H * K, -1)
-        p["kapE"].value = np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2
-        p["Lu"].value = real_part_row(np.conj(u)[:, None] * g)
-        p["f0"].value = 1.0 - np.abs(u) ** 2
+        p["Ge"].value = np.stack(Ge, axis=1).reshape(2 * H * n_pts * K, -1)
+        p["kapE"].value = np.stack(kapE, axis=1).reshape(H * n_pts, K)
+        p["Lu"].value = np.stack(Lu, axis=1).reshape(H * n_pts, -1)
+        p["f0"].value = np.stack(f0, axis=1).reshape(H * n_pts)
         tr_W = np.real(np.einsum("jkii->j", it.W))
         p["budget"].value = np.maximum(an_min, transmit_budget(it, data) - tr_W)
         p["an_min"].value = an_min
