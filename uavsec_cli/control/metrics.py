@@ -13,6 +13,10 @@ from .flight import FlownSlot
 from .objective import rate_violation
 
 FEASIBLE_TOL = 1e-6  # SPEC §6: feasible = (max_violation <= 1e-6)
+# eve_outage: an eavesdropper rate above R_max (1 + OUTAGE_RTOL) + FEASIBLE_TOL. The robust design
+# protects sampled points of each disc; between them the rate may exceed R_max by its sampling gap,
+# measured below 1 % with the default 17 points a disc (docs/uncertainty.md): 2 % is its stated tolerance.
+OUTAGE_RTOL = 0.02
 SLOT_OK = "ok"  # slots.status when every solve of the slot succeeded
 STATUS_FAILURES_SHOWN = 3  # failures named in slots.status; the case log has them all
 
@@ -37,7 +41,7 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
     (:func:`~uavsec_cli.model.regions.grid_points`, 129 points a disc): the
     largest eavesdropper rate of any beam, the secrecy sum_k [R_k - max C_e,k]^+
     against the worst of those positions, and ``eve_outage`` when either rate
-    exceeds R_max (by more than the feasibility tolerance).
+    exceeds R_max by more than OUTAGE_RTOL (relative).
     """
     true_rows = channel_rows(q, data.eve_true, data.alpha_eve, data.channel)  # (E, N)
     C_true = eve_rates_at(true_rows, w, m, data.sigma_e2)  # (E, K)
@@ -51,7 +55,7 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
         secrecy_true_bps_hz=float(np.sum(np.maximum(0.0, R - true_worst))),
         eve_rate_worst_bps_hz=rate_worst,
         secrecy_worst_bps_hz=float(np.sum(np.maximum(0.0, R - grid_worst))),
-        eve_outage=bool(max(rate_true, rate_worst) > data.r_max + FEASIBLE_TOL),
+        eve_outage=bool(max(rate_true, rate_worst) > data.r_max * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL),
     )
 
 
@@ -136,4 +140,5 @@ def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict
     return row
 
 
-__all__ = ["slot_rows", "slot_status", "case_row", "rate_violation", "FEASIBLE_TOL", "SLOT_OK"]
+__all__ = ["slot_rows", "slot_status", "case_row", "eve_exposure", "rate_violation", "FEASIBLE_TOL", "OUTAGE_RTOL",
+           "SLOT_OK"]

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 GRID_RINGS = 8  # rings of the measuring grid, at r_e * i / GRID_RINGS, i = 1 .. GRID_RINGS (the last is the rim)
-GRID_ANGLES = 16  # points per ring, at angles 2 pi (a + 1/2) / GRID_ANGLES
+GRID_ANGLES = 16  # points per ring, at angles 2 pi (a + frac(i phi)) / GRID_ANGLES on ring i
+GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0  # phi: an irrational turn, so no grid angle is a design angle 2 pi i / n
 GRID_POINTS = 1 + GRID_RINGS * GRID_ANGLES  # 129 per disc, the centre included
 TRUE_POSITION_STREAM = 17  # second word of the true positions' seed (the disturbance uses the seed alone)
 
@@ -45,14 +46,17 @@ def grid_points(estimate, radius: float) -> np.ndarray:
     """The measuring grid of one disc (GRID_POINTS, 3): the centre and GRID_RINGS rings of GRID_ANGLES points.
 
     Ring i (1 .. GRID_RINGS) has radius r_e i / GRID_RINGS, so the last ring is
-    the rim; its points are at angles 2 pi (a + 1/2) / GRID_ANGLES. At radius 0
-    every point is the centre.
+    the rim; its points are at angles 2 pi (a + frac(i phi)) / GRID_ANGLES,
+    a = 0 .. GRID_ANGLES - 1, phi = (sqrt 5 - 1)/2: each ring turned by an
+    irrational fraction of a step, so that no grid point is one of the
+    design's rim points. At radius 0 every point is the centre.
     """
     centre = _ground(np.asarray(estimate, dtype=float)[:2])
-    rings = radius * np.arange(1, GRID_RINGS + 1) / GRID_RINGS
-    angles = 2.0 * np.pi * (np.arange(GRID_ANGLES) + 0.5) / GRID_ANGLES
-    dx = (rings[:, None] * np.cos(angles)[None]).ravel()
-    dy = (rings[:, None] * np.sin(angles)[None]).ravel()
+    i = np.arange(1, GRID_RINGS + 1)
+    rings = radius * i / GRID_RINGS
+    angles = 2.0 * np.pi * (np.arange(GRID_ANGLES)[None] + np.mod(i * GOLDEN, 1.0)[:, None]) / GRID_ANGLES
+    dx = (rings[:, None] * np.cos(angles)).ravel()
+    dy = (rings[:, None] * np.sin(angles)).ravel()
     ring = centre + np.stack([dx, dy, np.zeros_like(dx)], axis=-1)
     return np.vstack([centre[None], ring])
 

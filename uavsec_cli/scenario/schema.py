@@ -154,7 +154,7 @@ class Robust:
     design: str = key("auto", choices=DESIGNS,
                       doc='"nominal" plans against the estimates, "robust" against every protected point '
                           'of every disc; "auto": robust when any error radius > 0')
-    samples: int = key(9, ge=1, doc="protected points per disc of the robust design: its centre and "
+    samples: int = key(17, ge=1, doc="protected points per disc of the robust design: its centre and "
                                     "samples - 1 equally spaced on its rim")
 
 
