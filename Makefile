@@ -23,9 +23,9 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
-FIGURES := fig2 fig3 fig4 fig5 fig6 fig7
+FIGURES := fig2 fig3 fig4 fig5 fig6 fig7 fig8
 
-# The paper's Figs. 2-7: run the six scenarios (2 workers; a rerun resumes and
+# The paper's Figs. 2-7 and fig8 (uncertain eavesdroppers): run the seven scenarios (2 workers; a rerun resumes and
 # skips finished cases), then draw figures/figN.png from the stored results.
 figures: $(STAMP)
 	@for f in $(FIGURES); do \

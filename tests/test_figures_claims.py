@@ -5,7 +5,7 @@ every figure from the stored results. The claims are checked numerically on
 the stored tables, and every PNG must exist and show something.
 
 With ``pytest -m slow`` the same checks also run on the paper's own scenarios
-(scenarios/fig2.toml ... fig7.toml, about 4 minutes on 2 cores).
+(scenarios/fig2.toml ... fig8.toml).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from uavsec_cli.cli import app
 from uavsec_cli.store import read_table
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
 # (folder of scenario files, prefix of their results folders, extra `uavsec run` options);
 # "ci-vector" checks that the claims hold, and the figures draw, with the vector solver too.
 SETS = {"ci": (SCENARIOS / "ci", "ci-", []), "ci-vector": (SCENARIOS / "ci", "ci-", ["--method", "vector"]),
@@ -118,3 +118,19 @@ def test_fig7_transmit_power_rises_with_users(results):
     for _, g in c.groupby(["limits.an_power_min_w", "limits.r_max_bps_hz"]):
         g = g.sort_values("users.count")
         assert g.mean_transmit_power_w.iloc[-1] > g.mean_transmit_power_w.iloc[0]
+
+
+def test_fig8_robust_design_keeps_its_promise_where_the_nominal_one_leaks(results):
+    c = cases(results, "fig8")
+    radius = "eavesdroppers.error_radius_m"
+    at_zero = c[c[radius] == 0.0]
+    # at radius 0 both designs protect the estimate alone: the same flights
+    assert at_zero.groupby("seed").mean_secrecy_bps_hz.nunique().max() == 1
+    assert (at_zero.eve_outage_fraction == 0.0).all()
+    widest = c[c[radius] == c[radius].max()]
+    assert c[radius].max() >= 200.0
+    nominal, robust = widest[~widest.robust_design], widest[widest.robust_design]
+    assert len(nominal) >= 2 and len(robust) == len(nominal)  # several seeds each
+    assert (nominal.eve_outage_fraction >= 0.5).all()
+    assert (robust.eve_outage_fraction == 0.0).all()
+    assert robust.mean_secrecy_worst_bps_hz.min() >= nominal.mean_secrecy_worst_bps_hz.max()

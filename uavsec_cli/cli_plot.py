@@ -58,7 +58,7 @@ def plot(
         help="A results folder (OUT/<scenario name>) or a folder of them, e.g. results/.")],
     figure: Annotated[str | None, typer.Option(
         "--figure", metavar="figN", show_default=False,
-        help="Draw only this figure (fig2 ... fig7); default: every figure with results.")] = None,
+        help="Draw only this figure (fig2 ... fig8); default: every figure with results.")] = None,
     out: Annotated[Path, typer.Option("--out", help="Folder the figures are written to.")] = Path("figures"),
     fmt: Annotated[str, typer.Option("--format", metavar="png|pdf", help="File format.")] = "png",
 ) -> None:

@@ -30,7 +30,8 @@ from .. import store
 from ..errors import ScenarioError, UsageError
 from ..records import STATUS_FAILED
 from ..scenario import Scenario, expand_cases, load_scenario
-from ..scenario.loader import FIGURES, USERS_COUNT
+from ..scenario.loader import EVE_RADIUS, FIGURES, USERS_COUNT
+from ..scenario.schema import eavesdropper_regions
 
 STAGE_ORDER = ("init", "P4", "P5", "P6")  # order of the stages within one inner iteration
 ROUND_STAGES = ("P4", "P5", "P6")
@@ -168,9 +169,11 @@ def plain(value):
 
 
 def scenario_value(scenario: Scenario, key: str):
-    """The value of a dotted key (``"mpc.horizon"``, ``"users.count"``) in a scenario."""
+    """The value of a dotted key (``"mpc.horizon"``, ``"users.count"``, ``"eavesdroppers.error_radius_m"``)."""
     if key == USERS_COUNT:
         return len(scenario.users)
+    if key == EVE_RADIUS:  # the largest error radius (a sweep sets them all to one value)
+        return max(r.error_radius_m for r in eavesdropper_regions(scenario))
     table, name = key.split(".", 1)
     return plain(getattr(getattr(scenario, table), name))
 

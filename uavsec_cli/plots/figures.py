@@ -702,15 +702,79 @@ def fig7(results: ResultSet) -> Figure:
                          r"per AN floor and $R_{\max}$")
 
 
+# --------------------------------------------------------------------------- fig 8 (uncertain eavesdroppers)
+
+DESIGN_STYLES = {False: ("tab:red", "--", "s", "nominal design (protects the estimates)"),
+                 True: ("tab:blue", "-", "o", "robust design (protects every disc)")}
+
+
+def fig8(results: ResultSet) -> Figure:
+    """Against the eavesdroppers' error radius: worst-case secrecy, outage and transmit power, per design.
+
+    One curve per design (``cases.robust_design``), the mean over seeds (each
+    seed a true eavesdropper position drawn in its disc) with a min–max band.
+    """
+    x_key = "eavesdroppers.error_radius_m"
+    frame = results.with_keys([x_key])
+    fig = _new_figure(16, 5.6)
+    ax_sec, ax_out, ax_tx = fig.subplots(1, 3)
+    panels = ((ax_sec, "mean_secrecy_worst_bps_hz"), (ax_out, "eve_outage_fraction"),
+              (ax_tx, "mean_transmit_power_w"))
+    handles, n_seeds = [], 1
+    for robust in (False, True):
+        sel = frame[frame["robust_design"] == robust]
+        if sel.empty:
+            continue
+        colour, ls, marker, label = DESIGN_STYLES[robust]
+        xs = sorted(set(sel[x_key]))
+        for ax, column in panels:
+            stats = []
+            for x in xs:
+                at_x = sel[sel[x_key] == x].drop_duplicates("seed")
+                n_seeds = max(n_seeds, len(at_x))
+                stats.append(band(at_x[column] * (100.0 if column == "eve_outage_fraction" else 1.0)))
+            mean, lo, hi = (np.array(v) for v in zip(*stats))
+            ax.fill_between(xs, lo, hi, color=colour, alpha=0.18, lw=0)
+            ax.plot(xs, mean, ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5, lw=2.4)
+        # what the eavesdropper at its true position (drawn per seed) leaves: the Monte Carlo over positions
+        mean, lo, hi = (np.array(v) for v in zip(*[band(sel[sel[x_key] == x].drop_duplicates("seed")
+                                                        ["mean_secrecy_true_bps_hz"]) for x in xs]))
+        ax_sec.fill_between(xs, lo, hi, color=colour, alpha=0.10, lw=0)
+        ax_sec.plot(xs, mean, ls=":", color=colour, lw=1.6)
+        handles.append(Line2D([], [], ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5, lw=2.4,
+                              label=label))
+    r_max = sorted({float(results.case_scenario(c).limits.r_max_bps_hz) for c in frame["case_id"]})
+    for ax in (ax_sec, ax_out, ax_tx):
+        ax.set_xlabel("eavesdropper error radius [m]")
+        ax.set_xlim(left=0.0)
+    ax_sec.set_ylabel("mean worst-case secrecy [bps/Hz]")
+    ax_sec.set_title("Secrecy against the worst point of each disc")
+    ax_out.set_ylabel("slots in outage [%]")
+    ax_out.set_title("Outage: an eavesdropper (true position or any disc\n"
+                     r"point) gets more than $R_{\max}$ (+2 %) of a beam")
+    ax_out.set_ylim(-3.0, 103.0)
+    ax_tx.set_ylabel("mean transmit power (beams + AN) [W]")
+    ax_tx.set_title("What it costs: transmit power")
+    handles.append(Line2D([], [], ls=":", color="0.3", lw=1.6, label="left, dotted: secrecy at the true position"))
+    if n_seeds > 1:
+        handles.append(Patch(color="0.6", alpha=0.35, label=f"band: min–max over {n_seeds} seeds "
+                                                            "(true positions drawn in the disc)"))
+    ax_out.legend(handles=handles, loc="center right")
+    fig.suptitle("Fig. 8 — Eavesdroppers known only to within a disc: nominal against robust design"
+                 + (rf" ($R_{{\max}}$ = {format_value(r_max[0])} bps/Hz)" if len(r_max) == 1 else ""))
+    _footer(fig, results, "worst case over a 129-point grid of each disc; markers: mean over seeds")
+    return fig
+
+
 # --------------------------------------------------------------------------- dispatch
 
 DRAW: dict[str, Callable[[ResultSet], Figure]] = {
-    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7,
+    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7, "fig8": fig8,
 }
 
 
 def draw(figure: str, results: ResultSet) -> Figure:
-    """The Figure of ``figure`` ("fig2" … "fig7") from its results."""
+    """The Figure of ``figure`` ("fig2" … "fig8") from its results."""
     with style():
         return DRAW[figure](results)
 
@@ -724,4 +788,4 @@ def save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "save", "style"]
+__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "save", "style"]

@@ -197,13 +197,14 @@ def _canonical_eavesdroppers(scenario: Scenario, physics: dict[str, object]) -> 
     """The eavesdropper keys as they act on the flight, so that equal physics hashes equally.
 
     One eavesdropper with radius 0 is the ``[eavesdropper]`` table, however it
-    was written; with every radius 0 the ``[robust]`` keys change nothing and
-    are left out; ``[eavesdropper]`` is left out when ``[[eavesdroppers]]``
-    replace it. Cases of a scenario without uncertainty keep the ids they had
-    before eavesdropper regions existed.
+    was written; with every radius 0 and ``[robust]`` at its defaults, that
+    table is left out (a ``[robust]`` key that is set stays, so that a sweep
+    over the design at radius 0 gives distinct cases); ``[eavesdropper]`` is
+    left out when ``[[eavesdroppers]]`` replace it. Cases of a scenario without
+    uncertainty keep the ids they had before eavesdropper regions existed.
     """
     regions = eavesdropper_regions(scenario)
-    if all(r.error_radius_m == 0.0 for r in regions):
+    if all(r.error_radius_m == 0.0 for r in regions) and scenario.robust == Robust():
         physics.pop("robust", None)
     if len(regions) == 1 and regions[0].error_radius_m == 0.0:
         physics["eavesdropper"] = {"position_m": list(regions[0].position_m)}
