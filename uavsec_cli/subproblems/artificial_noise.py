@@ -18,8 +18,8 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, principal
-from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
-                   real_psd_variable, real_rows)
+from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, column_times_ones, hermitian_value,
+                   ones_times_row, real_embedding, real_left_block, real_psd_variable, real_rows)
 from .beamforming import _traces, normalised_channels, transmit_budget
 
 
@@ -60,13 +60,20 @@ class ArtificialNoiseProblem(Subproblem):
             self.rank_lin.append(p["U"][j] @ left)
             self.rate_lb.append(cp.log(p["c"][j] + Z[:K]) / LN2
                                 - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j])
-            self.eve_ub_points.append([p["invE"][j * P + e] * Z[K + e] + p["kapE"][j * P + e]
-                                       - cp.log(Z[K + e] + 1.0) / LN2 for e in range(P)])
+            if P > 1:  # every point at once: a (P, K) matrix of bounds
+                rows = slice(j * P, (j + 1) * P)
+                ub = (cp.multiply(p["invE"][rows], column_times_ones(Z[K:], K)) + p["kapE"][rows]
+                      - column_times_ones(cp.log(Z[K:] + 1.0), K) / LN2)
+                self.eve_ub_points.append([ub[e] for e in range(P)])
+                eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
+            else:
+                self.eve_ub_points.append([p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2])
+                eve_cons = [self.Cv[j] >= self.eve_ub_points[j][0]]
             self.eve_ub.append(self.eve_ub_points[j][0])
             cons += [
                 Z == p["A"][j * (K + P):(j + 1) * (K + P)] @ left,
                 self.Rv[j] <= self.rate_lb[j],
-                *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
+                *eve_cons,
                 trM >= p["an_min"],
                 trM <= p["budget"][j],
             ]

@@ -256,6 +256,21 @@ class Subproblem:
         return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
 
 
+def column_times_ones(v, cols: int):
+    """A length-P expression as a (P, cols) matrix, each column v (for one bound per point and user)."""
+    return cp.reshape(v, (v.shape[0], 1), order="F") @ np.ones((1, cols))
+
+
+def ones_times_row(v, rows: int):
+    """A length-K expression as a (rows, K) matrix, each row v."""
+    return np.ones((rows, 1)) @ cp.reshape(v, (1, v.shape[0]), order="F")
+
+
+# Several protected eavesdropper points (P > 1) are written as (P, K) matrix expressions, one per
+# slot: cvxpy compiles those in a fraction of the time P scalar bounds take (first solve at P = 17,
+# loaded machine: P4 27 -> 7 s, P6 9.5 -> 1.3 s, vector P6 52 -> 10 s). P = 1 keeps its scalar form.
+
+
 # Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N
 # PSD variables [[A, -B], [B, A]] (the same cone cvxpy would build from a complex
 # variable, without its costly complex-to-real unpacking on every solve).

@@ -27,7 +27,7 @@ from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
 from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
-                   real_psd_variable, real_rows)
+                   ones_times_row, real_psd_variable, real_rows)
 
 
 def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
@@ -96,12 +96,17 @@ class BeamformingProblem(Subproblem):
                 cons.append(self.Z[j][r] == A_j @ real_left_block(self.W[j][r], N))
             self.rate_lb.append(cp.log(total + p["b1"][j]) / LN2
                                 - cp.multiply(p["invI"][j], total - own) + p["kapI"][j])
-            self.eve_ub_points.append([
-                cp.multiply(p["invE"][j * P + e], cp.hstack([self.Z[j][k][K + e] for k in range(K)]))
-                + p["kapE"][j * P + e] for e in range(P)])
+            if P > 1:  # every point at once: a (P, K) matrix of bounds
+                rows = slice(j * P, (j + 1) * P)
+                ub = cp.multiply(p["invE"][rows], cp.vstack([self.Z[j][k][K:] for k in range(K)]).T) + p["kapE"][rows]
+                self.eve_ub_points.append([ub[e] for e in range(P)])
+                eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
+            else:
+                eve = cp.hstack([self.Z[j][k][K] for k in range(K)])
+                self.eve_ub_points.append([cp.multiply(p["invE"][j], eve) + p["kapE"][j]])
+                eve_cons = [self.Cv[j] >= self.eve_ub_points[j][0]]
             self.eve_ub.append(self.eve_ub_points[j][0])
-            cons += [self.Rv[j] <= self.rate_lb[j], *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
-                     cp.sum(tr) <= p["budget"][j]]
+            cons += [self.Rv[j] <= self.rate_lb[j], *eve_cons, cp.sum(tr) <= p["budget"][j]]
             cost += p["w_tx"] * cp.sum(tr) - cp.sum(self.rank_lin[j])
         self.problem = self._elastic_problem(cost, cons)
 

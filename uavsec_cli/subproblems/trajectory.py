@@ -24,8 +24,8 @@ from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
 from ..model.power import g_tangent_at
 from ..model.rates import received_power
-from .base import (ATTEMPTS_1E6, LN2, Subproblem, elastic_rate_parameters, elastic_rate_terms,
-                   set_elastic_rate_parameters)
+from .base import (ATTEMPTS_1E6, LN2, Subproblem, column_times_ones, elastic_rate_parameters, elastic_rate_terms,
+                   ones_times_row, set_elastic_rate_parameters)
 
 KM = 1000.0
 SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
@@ -125,23 +125,32 @@ class TrajectoryProblem(Subproblem):
         for j in range(S):
             x = self.pos[j]
             sq = cp.sum_squares(x)
-            for e in range(P):
-                r = j * P + e
-                cons.append(s_e[r] <= cp.log(p["Lc_e"][r] @ x + p["L0_e"][r]))
+            if P > 1:  # every point at once: a (P, K) matrix of bounds (base.column_times_ones)
+                rows = slice(j * P, (j + 1) * P)
+                cons.append(s_e[rows] <= cp.log(p["Lc_e"][rows] @ x + p["L0_e"][rows]))
+                expo = p["lnA"][rows] - column_times_ones(p["half_a_e"] * s_e[rows], K)
+                eve_mat = cp.logistic(expo) / LN2 + column_times_ones(
+                    cp.multiply(p["slope_e"][rows], sq) - p["lin_e"][rows] @ x + p["k_e"][rows], K)
+                cons.append(ones_times_row(self.Cv[j], P) >= eve_mat)
+            else:
+                cons.append(s_e[j] <= cp.log(p["Lc_e"][j] @ x + p["L0_e"][j]))
             for k in range(K):
                 self.rate_lb[j][k] = (
                     -p["slope_u"][j, k] * sq + p["lin_u"][j * K + k] @ x + p["k_u"][j, k]
                     - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2)
-                self.eve_ub_points[j][k] = [
-                    cp.log_sum_exp(cp.hstack([0.0, p["lnA"][r, k] - p["half_a_e"] * s_e[r]])) / LN2
-                    + p["slope_e"][r] * sq - p["lin_e"][r] @ x + p["k_e"][r]
-                    for r in range(j * P, (j + 1) * P)]
+                if P > 1:
+                    self.eve_ub_points[j][k] = [eve_mat[e, k] for e in range(P)]
+                else:
+                    self.eve_ub_points[j][k] = [
+                        cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
+                        + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j]]
                 self.eve_ub[j][k] = self.eve_ub_points[j][k][0]
                 cons += [
                     s_u[j, k] <= cp.log(p["Lc_u"][j * K + k] @ x + p["L0_u"][j, k]),
                     self.Rv[j, k] <= self.rate_lb[j][k],
-                    *[self.Cv[j, k] >= ub for ub in self.eve_ub_points[j][k]],
                 ]
+                if P == 1:
+                    cons.append(self.Cv[j, k] >= self.eve_ub[j][k])
         rate_cons, rate_cost = elastic_rate_terms(self.Rv, self.Cv, self.sr, self.sc, p)
         cons += rate_cons
         return rate_cost

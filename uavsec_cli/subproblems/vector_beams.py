@@ -53,7 +53,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
+from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, ones_times_row
 from .beamforming import transmit_budget
 
 RATE_BOUNDS = ("log_sinr", "qol")
@@ -131,7 +131,7 @@ class VectorBeamformingProblem(Subproblem):
             "Bi": cp.Parameter((2 * H * K, 2 * N)),
             "beta": cp.Parameter((H, K), nonneg=True),  # x^n / ((1 + x^n) ln2) (log_sinr only)
             "kL": cp.Parameter((H, K)),
-            # sqrt(1 / ((1 + x^n)(F + 1) ln2)) g_p^H: rows 2((j P + p) K + k) + {0, 1}
+            # sqrt(1 / ((1 + x^n)(F + 1) ln2)) g_p^H: rows 2((j K + k) P + p) + {0, 1}
             "Ge": cp.Parameter((2 * H * P * K, 2 * N)),
             "kapE": cp.Parameter((H * P, K)),  # row j P + p
             "budget": cp.Parameter(H, nonneg=True),  # cap on sum_k |w_jk|^2
@@ -152,9 +152,11 @@ class VectorBeamformingProblem(Subproblem):
                 others = [r for r in range(K) if r != k]
                 lin.append(p["lin"][row] @ x[:, k])
                 interference.append(cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0))
-                for e in range(P):
-                    ge = 2 * ((j * P + e) * K + k)
-                    eve[e].append(cp.sum_squares(p["Ge"][ge:ge + 2] @ x[:, k]))
+                if P > 1:  # |g_p^H w_k|^2 of every point p at once
+                    blk = p["Ge"][2 * (j * K + k) * P:2 * (j * K + k + 1) * P] @ x[:, k]
+                    eve[0].append(cp.sum(cp.reshape(cp.square(blk), (P, 2), order="C"), axis=1))
+                else:
+                    eve[0].append(cp.sum_squares(p["Ge"][2 * row:2 * row + 2] @ x[:, k]))
             lin, interference = cp.hstack(lin), cp.hstack(interference)
             if log_sinr:
                 self.s_hat.append(lin)
@@ -163,11 +165,16 @@ class VectorBeamformingProblem(Subproblem):
             else:
                 self.sinr_lb.append(2.0 * lin - interference + p["kL"][j])  # the tangent of |a|^2/I
                 self.rate_lb.append(cp.log(1.0 + self.sinr_lb[j]) / LN2)
-            self.eve_ub_points.append([cp.hstack(eve[e]) + p["kapE"][j * P + e] for e in range(P)])
+            if P > 1:  # a (P, K) matrix of bounds
+                ub = cp.vstack(eve[0]).T + p["kapE"][j * P:(j + 1) * P]
+                self.eve_ub_points.append([ub[e] for e in range(P)])
+                eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
+            else:
+                self.eve_ub_points.append([cp.hstack(eve[0]) + p["kapE"][j]])
+                eve_cons = [self.Cv[j] >= self.eve_ub_points[j][0]]
             self.eve_ub.append(self.eve_ub_points[j][0])
             power = cp.sum_squares(x)
-            cons += [self.Rv[j] <= self.rate_lb[j], *[self.Cv[j] >= ub for ub in self.eve_ub_points[j]],
-                     power <= p["budget"][j]]
+            cons += [self.Rv[j] <= self.rate_lb[j], *eve_cons, power <= p["budget"][j]]
             cost += p["w_tx"] * power
         self.problem = self._elastic_problem(cost, cons)
 
@@ -205,7 +212,7 @@ class VectorBeamformingProblem(Subproblem):
             invE = 1.0 / ((1.0 + xe) * (f[:, None] + 1.0) * LN2)
             Ge.append(amplitude_rows(np.sqrt(invE)[..., None] * g[:, None]))  # (H, K, 2, 2N)
             kapE.append(np.log2(1.0 + xe) - xe / ((1.0 + xe) * LN2))
-        p["Ge"].value = np.stack(Ge, axis=1).reshape(2 * H * P * K, -1)
+        p["Ge"].value = np.stack(Ge, axis=2).reshape(2 * H * K * P, -1)  # rows (j, k, p)
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)

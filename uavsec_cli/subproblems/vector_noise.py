@@ -45,7 +45,7 @@ import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from ..control.objective import best_per_slot
-from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem
+from .base import LN2, Subproblem, column_times_ones, elastic_rate_parameters, ones_times_row, set_elastic_rate_parameters
 from .beamforming import transmit_budget
 from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
 
@@ -93,7 +93,7 @@ class VectorNoiseProblem(Subproblem):
             "c0": cp.Parameter((H, K)),  # c_k - |z^n|^2
             "Bi": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(I^n ln2)) h_jk^H
             "kapI": cp.Parameter((H, K)),
-            # amplitude rows of sqrt(1/(E^n ln2)) g_jp^H: rows 2((j P + p) K + k) + {0, 1}
+            # amplitude rows of sqrt(1/(E^n ln2)) g_jp^H: rows 2((j K + k) P + p) + {0, 1}
             "Ge": cp.Parameter((2 * H * P * K, 2 * N)),
             "kapE": cp.Parameter((H * P, K)),  # row j P + p
             "Lu": cp.Parameter((H * P, 2 * N)),  # Re-rows of conj(u^n) g_jp^H
@@ -114,20 +114,27 @@ class VectorNoiseProblem(Subproblem):
             log_T = cp.log(p["c0"][j] + 2.0 * (p["Lz"][j * K:(j + 1) * K] @ x)) / LN2
             tan_I = cp.hstack([cp.sum_squares(p["Bi"][a] @ x) for a in amp])
             self.rate_lb.append(log_T - tan_I + p["kapI"][j])
-            points = []
-            for e in range(P):
-                r = j * P + e
-                tan_E = cp.hstack([cp.sum_squares(p["Ge"][2 * (r * K + k):2 * (r * K + k) + 2] @ x)
-                                   for k in range(K)])
-                log_F = cp.log(p["f0"][r] + 2.0 * (p["Lu"][r] @ x)) / LN2
-                points.append(tan_E + p["kapE"][r] - log_F)
+            if P > 1:  # every point at once: a (P, K) matrix of bounds
+                rows = slice(j * P, (j + 1) * P)
+                tan_E = cp.vstack([cp.sum(cp.reshape(cp.square(
+                    p["Ge"][2 * (j * K + k) * P:2 * (j * K + k + 1) * P] @ x), (P, 2), order="C"), axis=1)
+                    for k in range(K)]).T
+                log_F = cp.log(p["f0"][rows] + 2.0 * (p["Lu"][rows] @ x)) / LN2
+                ub = tan_E + p["kapE"][rows] - column_times_ones(log_F, K)
+                points = [ub[e] for e in range(P)]
+                eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
+            else:
+                tan_E = cp.hstack([cp.sum_squares(p["Ge"][a] @ x) for a in amp])
+                log_F = cp.log(p["f0"][j] + 2.0 * (p["Lu"][j] @ x)) / LN2
+                points = [tan_E + p["kapE"][j] - log_F]
+                eve_cons = [self.Cv[j] >= points[0]]
             self.eve_ub_points.append(points)
             self.eve_ub.append(points[0])
             self.an_lb.append(2.0 * (p["cm"][j] @ x) + p["km"][j])
             power = cp.sum_squares(x)
             cons += [
                 self.Rv[j] <= self.rate_lb[j],
-                *[self.Cv[j] >= ub for ub in points],
+                *eve_cons,
                 self.an_lb[j] >= p["an_min"],
                 power <= p["budget"][j],
             ]
@@ -164,7 +171,7 @@ class VectorNoiseProblem(Subproblem):
         p["c0"].value = c - np.abs(z) ** 2
         p["Bi"].value = amplitude_rows(np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(2 * H * K, -1)
         p["kapI"].value = -d / (In * LN2) - np.log2(In) + 1.0 / LN2
-        p["Ge"].value = np.stack(Ge, axis=1).reshape(2 * H * n_pts * K, -1)
+        p["Ge"].value = np.stack(Ge, axis=2).reshape(2 * H * K * n_pts, -1)  # rows (j, k, p)
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * n_pts, K)
         p["Lu"].value = np.stack(Lu, axis=1).reshape(H * n_pts, -1)
         p["f0"].value = np.stack(f0, axis=1).reshape(H * n_pts)
