@@ -309,3 +309,61 @@ def test_new_columns_recomputed_independently(tmp_path):
                         ("secrecy_worst_bps_hz", "mean_secrecy_worst_bps_hz"),
                         ("eve_outage", "eve_outage_fraction")):
         assert case[column] == pytest.approx(np.mean(expected[key]), rel=1e-9, abs=1e-12), column
+
+
+# --------------------------------------------------------------------------- per-point bounds (P > 1)
+
+from uavsec_cli.control.case_data import case_data, rank_one_vector  # noqa: E402
+from uavsec_cli.control.initial import initial_iterate  # noqa: E402
+from uavsec_cli.model.rates import eve_rates_matrices  # noqa: E402
+from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem  # noqa: E402
+from uavsec_cli.subproblems.beamforming import BeamformingProblem  # noqa: E402
+from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem  # noqa: E402
+from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem  # noqa: E402
+
+
+def _two_regions():
+    sc = expand_cases(parse_scenario({**TWO, "eavesdroppers": [
+        {"position_m": [350.0, 100.0], "error_radius_m": 120.0}, {"position_m": [850.0, -100.0], "error_radius_m": 60.0}],
+        "robust": {"samples": 5}}))[0].scenario
+    data = case_data(sc)
+    it = initial_iterate(data.start, data)
+    rng = np.random.default_rng(5)
+    W = it.W * rng.uniform(0.3, 1.5, it.W.shape[:2])[..., None, None]  # away from the initial beams
+    return data, it, W
+
+
+@pytest.mark.parametrize("cls", [BeamformingProblem, VectorBeamformingProblem])
+def test_p5_bound_per_point_is_tight_at_the_iterate_and_above_elsewhere(cls):
+    data, it, W = _two_regions()
+    assert data.P == 10
+    prob = cls(data.K, data.N, it.v.shape[0], points=data.P)
+    prob._set(it, data)
+    for point, expect_tight in ((it.W, True), (W, False)):
+        prob.load_point(point if cls is BeamformingProblem else rank_one_vector(point))
+        for j in range(prob.H):
+            for e, row in enumerate(data.eve_rows(it.q[j])):
+                C = eve_rates_matrices(row, point[j], it.M[j], data.sigma_e2)
+                ub = np.asarray(prob.eve_ub_points[j][e].value, float)
+                if expect_tight:
+                    np.testing.assert_allclose(ub, C, rtol=1e-8, atol=1e-10)
+                else:
+                    assert np.all(ub >= C - 1e-9)
+
+
+@pytest.mark.parametrize("cls", [ArtificialNoiseProblem, VectorNoiseProblem])
+def test_p6_bound_per_point_is_tight_at_the_iterate_and_above_elsewhere(cls):
+    data, it, _ = _two_regions()
+    prob = cls(data.K, data.N, it.v.shape[0], points=data.P)
+    prob._set(it, data)
+    M2 = it.M * 3.0  # more AN, the same direction
+    for point, expect_tight in ((it.M, True), (M2, False)):
+        prob.load_point(point if cls is ArtificialNoiseProblem else rank_one_vector(point))
+        for j in range(prob.H):
+            for e, row in enumerate(data.eve_rows(it.q[j])):
+                C = eve_rates_matrices(row, it.W[j], point[j], data.sigma_e2)
+                ub = np.asarray(prob.eve_ub_points[j][e].value, float)
+                if expect_tight:
+                    np.testing.assert_allclose(ub, C, rtol=1e-8, atol=1e-10)
+                else:
+                    assert np.all(ub >= C - 1e-9)
