@@ -278,7 +278,8 @@ def main() -> None:
            "Per-step statistics exclude slot 0 (compilation).\n"]
     sections = [("reference", lambda: reference(out)), ("scaling", lambda: scaling(out, args.quick)),
                 ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick)),
-                ("unseen", lambda: unseen(out, args.quick))]
+                ("unseen", lambda: unseen(out, args.quick)),
+                ("robust", lambda: __import__("robust").robust_eavesdroppers(out, args.quick))]  # bench/robust.py
     for name, run in sections:
         print(f"[bench] {name} ...", file=sys.stderr)
         t0, first = time.perf_counter(), len(out)
