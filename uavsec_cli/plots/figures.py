@@ -28,6 +28,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 
+from ..scenario.schema import eavesdropper_regions
 from .data import ResultSet, Trajectory, band, group_cases, plain, sort_key, stack_trajectories
 
 # --------------------------------------------------------------------------- style
@@ -186,10 +187,14 @@ def _legend_strip(strip, series_handles: list, marker_handles: Sequence, footer:
 
 
 def _geometry(results: ResultSet, case_id: str | None = None):
-    """Users, eavesdropper, start, goal and goal tolerance of (a case of) the scenario."""
+    """Users, eavesdropper, start, goal and goal tolerance of (a case of) the scenario.
+
+    With ``[[eavesdroppers]]`` the eavesdropper drawn is the first one's estimate.
+    """
     sc = results.case_scenario(case_id) if case_id else results.scenario
     users = np.array([u.position_m for u in sc.users], float).reshape(-1, 2)
-    return (users, np.array(sc.eavesdropper.position_m, float), np.array(sc.uav.start_m, float),
+    eve = eavesdropper_regions(sc)[0].position_m
+    return (users, np.array(eve, float), np.array(sc.uav.start_m, float),
             np.array(sc.uav.goal_m, float), float(sc.mpc.goal_tolerance_m), sc)
 
 
