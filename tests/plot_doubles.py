@@ -186,8 +186,30 @@ def build_fig7(parent: Path) -> Path:
     return write_store(parent, sc, lambda c: _power_case(c, 2 * len(c.scenario.users)))
 
 
+def build_fig8(parent: Path) -> Path:
+    sc = _scenario("fig8", seeds=(0, 1), limits=Limits(r_max_bps_hz=0.5),
+                   sweep=(("eavesdroppers.error_radius_m", (0.0, 100.0, 200.0)),
+                          ("robust.design", ("nominal", "robust"))))
+
+    def make(case):
+        radius = max(r.error_radius_m for r in case.scenario.eavesdroppers)
+        robust = case.scenario.robust.design == "robust"
+        result = synthetic_case(case, tx_w=2.7 - (0.0025 * radius if robust else 0.0), d_scale=3.0)
+        x = radius / 200.0
+        result.case.update(
+            robust_design=robust, n_eavesdroppers=1, n_protected=17 if robust and radius > 0 else 1,
+            mean_secrecy_worst_bps_hz=9.5 - (2.3 if robust else 3.5) * x + 0.1 * case.seed,
+            mean_secrecy_true_bps_hz=9.5 - (2.0 if robust else 0.8) * x - 0.2 * case.seed * x,
+            eve_outage_fraction=0.0 if robust or radius == 0 else min(1.0, 0.4 + x),
+            mean_eve_rate_worst_bps_hz=0.45 if robust else 0.45 + 2 * x, mean_eve_rate_true_bps_hz=0.3,
+            max_eve_gap_bps_hz=0.004 if robust else 3 * x)
+        return result
+
+    return write_store(parent, sc, make)
+
+
 BUILDERS = {"fig2": build_fig2, "fig3": build_fig3, "fig4": build_fig4,
-            "fig5": build_fig5, "fig6": build_fig6, "fig7": build_fig7}
+            "fig5": build_fig5, "fig6": build_fig6, "fig7": build_fig7, "fig8": build_fig8}
 
 
 def build_all(parent: Path, figures=tuple(BUILDERS)) -> dict[str, Path]:

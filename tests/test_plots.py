@@ -20,7 +20,7 @@ from uavsec_cli.records import CaseResult
 from uavsec_cli.scenario import Scenario, expand_cases, load_scenario, scenario_to_toml
 
 cli = CliRunner()
-ALL = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+ALL = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
 
 
 def invoke(*args):
@@ -92,8 +92,8 @@ def test_missing_figures_are_listed_and_the_others_drawn(tmp_path):
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["fig2.png", "fig6.png"]
     lines = result.stderr.splitlines()
-    assert len(lines) == 4
-    for fig in ("fig3", "fig4", "fig5", "fig7"):
+    assert len(lines) == 5
+    for fig in ("fig3", "fig4", "fig5", "fig7", "fig8"):
         assert any(line.startswith(f"{fig}: no results") and f"(run scenarios/{fig}.toml)" in line
                    for line in lines)
 
