@@ -65,6 +65,11 @@ def fake_case(case: Case, on_slot=None) -> CaseResult:
            "final_distance_m": float(rng.random() * 100), "mean_secrecy_bps_hz": float(rng.random()),
            "mean_total_power_w": 500.0 + float(rng.random()), "mean_transmit_power_w": float(rng.random()),
            "energy_j": 1e4 * float(rng.random()), "wall_s": 0.0, "solver_s": 0.5,
+           # eavesdropper columns: fixed values (no draws, so the other columns keep theirs)
+           "robust_design": case.seed % 2 == 1, "n_eavesdroppers": 1, "n_protected": 1 + 16 * (case.seed % 2),
+           "eve_true_x_m": [1500.0 + case.seed], "eve_true_y_m": [250.0], "mean_secrecy_true_bps_hz": 1.5,
+           "mean_eve_rate_true_bps_hz": 0.25, "mean_secrecy_worst_bps_hz": 1.25, "mean_eve_rate_worst_bps_hz": 0.5,
+           "eve_outage_fraction": 0.0, "max_eve_gap_bps_hz": 0.0,
            **dict(case.swept)}
     return CaseResult(row, slots, users, iterations, log="")
 
@@ -75,6 +80,8 @@ def _slot_row(rng: np.random.Generator, i: int) -> dict:
         "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "dx_m", "dy_m", "dz_m",
         "dist_to_goal_m", "p_fly_w", "p_tx_w", "p_an_w", "p_total_w", "secrecy_sum_bps_hz",
         "max_violation", "step_wall_s", "solver_s")}
+    row.update(eve_rate_design_bps_hz=0.5, eve_rate_true_bps_hz=0.25 + 0.01 * i, eve_rate_true_each_bps_hz=[0.25 + 0.01 * i],
+               secrecy_true_bps_hz=1.5, eve_rate_worst_bps_hz=0.5, secrecy_worst_bps_hz=1.25, eve_outage=False)
     row.update(slot=i, t_s=10.0 * i, feasible=True, inner_iterations=2,
                w_re=rng.random(N_USERS * N_ANTENNAS), w_im=rng.random(N_USERS * N_ANTENNAS).tolist(),
                m_re=rng.random(N_ANTENNAS), m_im=[0.0] * N_ANTENNAS)

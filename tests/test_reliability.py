@@ -290,11 +290,11 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
 def test_a_case_that_cannot_start_is_failed_and_the_sweep_goes_on(tmp_path, monkeypatch):
     real = case_runner.case_data
 
-    def case_data(scenario):
+    def case_data(scenario, *seed):
         if not hasattr(case_data, "called"):
             case_data.called = True
             raise OverflowError("injected: cannot derive the constants")
-        return real(scenario)
+        return real(scenario, *seed)
 
     monkeypatch.setattr(case_runner, "case_data", case_data)
     result, root, t, scenario = run(tmp_path, scenario_text(seeds="[0, 1]", rounds=1, max_slots=1))
