@@ -64,7 +64,7 @@ def plot(
         help="A results folder (OUT/<scenario name>) or a folder of them, e.g. results/.")],
     figure: Annotated[str | None, typer.Option(
         "--figure", metavar="figN", show_default=False,
-        help="Draw only this paper figure (fig2 ... fig7); default: each folder's figure, "
+        help="Draw only this paper figure (fig2 ... fig9); default: each folder's figure, "
              "or its standard report if it names none.")] = None,
     report: Annotated[bool, typer.Option(
         "--report", help="Draw the standard report for every folder, also those that name a "

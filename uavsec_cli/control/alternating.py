@@ -26,7 +26,7 @@ METHOD_CLASSES = {
 
 @dataclass
 class Subproblems:
-    """The three compiled problems of one shape (K, N, H, P4's forms) and method."""
+    """The three compiled problems of one shape (K, N, H, P4's forms, protected points) and method."""
 
     trajectory: TrajectoryProblem
     beamforming: Subproblem
@@ -38,14 +38,15 @@ def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str 
     if method not in METHOD_CLASSES:
         raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
     descent = data.propulsion.descent_power
-    key = (data.K, data.N, slots, data.distance_form, data.power_bound, descent, reuse, method)
+    key = (data.K, data.N, slots, data.distance_form, data.power_bound, descent, reuse, method, data.P)
     if key not in _CACHE:
         shape = dict(distance_form=data.distance_form, power_bound=data.power_bound, descent_power=descent)
         beams, noise = METHOD_CLASSES[method]
+        # points: the eavesdropper positions each eavesdropper-rate bound is written for
         _CACHE[key] = Subproblems(
-            TrajectoryProblem(data.K, data.N, slots, reuse=reuse, **shape),
-            beams(data.K, data.N, slots, reuse=reuse),
-            noise(data.K, data.N, slots, reuse=reuse),
+            TrajectoryProblem(data.K, data.N, slots, reuse=reuse, points=data.P, **shape),
+            beams(data.K, data.N, slots, reuse=reuse, points=data.P),
+            noise(data.K, data.N, slots, reuse=reuse, points=data.P),
         )
     return _CACHE[key]
 

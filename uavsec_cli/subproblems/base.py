@@ -223,8 +223,9 @@ class Subproblem:
     stage = ""
     attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
 
-    def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, **shape):
+    def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, points: int = 1, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse
+        self.P = points  # eavesdropper positions protected (CaseData.eve_points): one bound of C_e,k each
         self.shape = shape
         self._build()
         assert self.problem.is_dpp(), f"{type(self).__name__} is not DPP"
@@ -263,6 +264,21 @@ class Subproblem:
                                                          self.attempts)
         new = self._extract(it, data) if ok else it
         return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
+
+
+def column_times_ones(v, cols: int):
+    """A length-P expression as a (P, cols) matrix, each column v (for one bound per point and user)."""
+    return cp.reshape(v, (v.shape[0], 1), order="F") @ np.ones((1, cols))
+
+
+def ones_times_row(v, rows: int):
+    """A length-K expression as a (rows, K) matrix, each row v."""
+    return np.ones((rows, 1)) @ cp.reshape(v, (1, v.shape[0]), order="F")
+
+
+# Several protected eavesdropper points (P > 1) are written as (P, K) matrix expressions, one per
+# slot: cvxpy compiles those in a fraction of the time P scalar bounds take (first solve at P = 17,
+# loaded machine: P4 27 -> 7 s, P6 9.5 -> 1.3 s, vector P6 52 -> 10 s). P = 1 keeps its scalar form.
 
 
 # Hermitian N x N matrices W = A + jB are optimised as real symmetric 2N x 2N
