@@ -2,7 +2,8 @@
 
 ``python tests/identity_reference.py`` writes tests/data/identity_reference.json:
 every stored column (cases, slots, users, iterations) of a few small cases, flown
-with the code as it was BEFORE eavesdropper regions existed (commit 940b20e).
+with the code as it was BEFORE eavesdropper regions existed (main at 73a2f86 without
+the i17 merge, i.e. after the arrival changes; regenerate when a change is meant to alter flights).
 The test re-flies the same cases with the current code and requires every one
 of these values to be equal (floats compared exactly).
 """
