@@ -18,6 +18,8 @@ from cvxpy.reductions.dcp2cone.cone_matrix_stuffing import ConeMatrixStuffing
 from cvxpy.reductions.solution import Solution
 from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 
+from . import compile_fix  # noqa: F401  (importing it makes compiling linear in the slots)
+
 LN2 = float(np.log(2.0))
 # Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, Clarabel
 # unequilibrated, then SCS.
