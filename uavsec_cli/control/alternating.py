@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..subproblems.artificial_noise import ArtificialNoiseProblem
-from ..subproblems.base import Subproblem
+from ..subproblems.base import SolveStats, Subproblem
 from ..subproblems.beamforming import BeamformingProblem
 from ..subproblems.trajectory import TrajectoryProblem
 from ..subproblems.vector_beams import VectorBeamformingProblem
@@ -15,7 +15,8 @@ from ..subproblems.vector_noise import VectorNoiseProblem
 from .case_data import CaseData, Iterate
 from .objective import evaluate
 
-_CACHE: dict[tuple, "Subproblems"] = {}
+# (part, K, N, slots, distance form, reuse, method) -> a problem; (parts, ...) -> their Subproblems
+_CACHE: dict[tuple, object] = {}
 
 # [solver] method -> (P5, P6) classes; P4 (trajectory) is shared by both.
 METHOD_CLASSES = {
@@ -28,25 +29,109 @@ METHOD_CLASSES = {
 class Subproblems:
     """The three compiled problems of one shape (K, N, H, distance form) and method."""
 
-    trajectory: TrajectoryProblem
-    beamforming: Subproblem
-    noise: Subproblem
+    trajectory: TrajectoryProblem | None
+    beamforming: "Subproblem | SlotChunks | None"
+    noise: "Subproblem | SlotChunks | None"
 
 
-def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp") -> Subproblems:
-    """Compiled problems for this shape and solver method, built once per process (SPEC §13)."""
+PARTS = ("trajectory", "beamforming", "noise")
+
+
+def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp",
+                    parts: tuple[str, ...] = PARTS) -> Subproblems:
+    """Compiled problems for this shape and solver method, each built once per process.
+
+    Each problem is compiled (cvxpy Parameters, DPP) on its first solve and
+    re-solved after; only the ``parts`` asked for are built (the others are
+    None), so BCD's long P4 does not bring along P5/P6 of the same length.
+    """
     if method not in METHOD_CLASSES:
         raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
-    key = (data.K, data.N, slots, data.distance_form, reuse, method)
-    if key not in _CACHE:
-        shape = dict(distance_form=data.distance_form)
-        beams, noise = METHOD_CLASSES[method]
-        _CACHE[key] = Subproblems(
-            TrajectoryProblem(data.K, data.N, slots, reuse=reuse, **shape),
-            beams(data.K, data.N, slots, reuse=reuse),
-            noise(data.K, data.N, slots, reuse=reuse),
-        )
-    return _CACHE[key]
+    shape_key = (data.K, data.N, slots, data.distance_form, reuse, method)
+    if (parts, *shape_key) in _CACHE:
+        return _CACHE[(parts, *shape_key)]
+    beams, noise = METHOD_CLASSES[method]
+    builders = {
+        "trajectory": lambda: TrajectoryProblem(data.K, data.N, slots, reuse=reuse,
+                                                distance_form=data.distance_form),
+        "beamforming": lambda: beams(data.K, data.N, slots, reuse=reuse),
+        "noise": lambda: noise(data.K, data.N, slots, reuse=reuse),
+    }
+    built = {}
+    for part in parts:
+        key = (part, *shape_key)
+        if key not in _CACHE:
+            _CACHE[key] = builders[part]()
+        built[part] = _CACHE[key]
+    _CACHE[(parts, *shape_key)] = Subproblems(*(built.get(part) for part in PARTS))
+    return _CACHE[(parts, *shape_key)]
+
+
+# BCD's P5.2 / P6.1 are solved this many slots at a time: the horizon of the
+# default MPC (N_p = 5), so a worker that flew such a case reuses its compiled
+# problems. A joint problem over all of BCD's slots costs memory and compile
+# time that grow with the slot count (and its solves are slower than the sum
+# of the chunks': bench/results.md, "BCD scaling").
+BCD_CHUNK = 6
+
+
+def chunk_starts(slots: int, chunk: int) -> list[int]:
+    """First slots of the chunks that cover 0 .. slots-1; the last chunk ends at the last slot.
+
+    With ``slots`` not a multiple of ``chunk`` the last chunk overlaps the one
+    before it; the overlapping slots keep the earlier chunk's solution.
+    """
+    if not 1 <= chunk <= slots:
+        raise ValueError(f"chunk must lie in [1, slots = {slots}], got {chunk}")
+    starts = list(range(0, slots - chunk + 1, chunk))
+    if starts[-1] + chunk < slots:
+        starts.append(slots - chunk)
+    return starts
+
+
+class SlotChunks:
+    """P5.2 or P6.1 over many slots, solved ``inner.H`` slots at a time by one compiled problem.
+
+    With the trajectory fixed, the slots of P5.2 and of P6.1 are independent:
+    the cost is a sum of per-slot terms and every constraint involves one
+    slot, so the joint optimum is the chunks' optima side by side (to solver
+    tolerance; tests/test_methods.py compares the two on a BCD plan). A chunk
+    whose solve fails keeps its previous beams or AN, as the joint problem
+    keeps all of them.
+    """
+
+    def __init__(self, inner: Subproblem, slots: int):
+        self.inner, self.slots = inner, slots
+        self.stage = inner.stage
+        self.starts = chunk_starts(slots, inner.H)
+
+    def step(self, it: Iterate, data: CaseData) -> tuple[Iterate, SolveStats]:
+        """Solve every chunk from ``it``; return the merged iterate and the summed statistics."""
+        new, H = it.copy(), self.inner.H
+        solver_s = wall_s = 0.0
+        statuses, ok = [], True
+        done = 0  # slots before this are solved
+        for a in self.starts:
+            b = a + H
+            part = Iterate(q=it.q[a:b + 1], v=it.v[a:b], W=it.W[a:b], M=it.M[a:b])
+            out, stats = self.inner.step(part, data)
+            new.W[done:b], new.M[done:b] = out.W[done - a:], out.M[done - a:]
+            done = b
+            solver_s, wall_s, ok = solver_s + stats.solver_s, wall_s + stats.wall_s, ok and stats.ok
+            statuses.append((a, b, stats.status))
+        kinds = {status for _, _, status in statuses}
+        status = kinds.pop() if len(kinds) == 1 else "; ".join(
+            f"slots {a}-{b - 1}: {status}" for a, b, status in statuses)
+        return new, SolveStats(status, solver_s, wall_s, ok, "")
+
+
+def bcd_subproblems(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp") -> Subproblems:
+    """BCD's problems: P4 over all ``slots`` jointly, P5.2 and P6.1 in chunks of :data:`BCD_CHUNK`."""
+    chunk = min(BCD_CHUNK, slots)
+    joint_p4 = subproblems_for(data, slots, reuse, method, parts=("trajectory",))
+    chunked = subproblems_for(data, chunk, reuse, method, parts=("beamforming", "noise"))
+    return Subproblems(joint_p4.trajectory, SlotChunks(chunked.beamforming, slots),
+                       SlotChunks(chunked.noise, slots))
 
 
 @dataclass

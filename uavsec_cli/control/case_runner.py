@@ -10,7 +10,7 @@ import numpy as np
 
 from ..records import CaseResult
 from ..scenario.schema import Case
-from .alternating import subproblems_for
+from .alternating import bcd_subproblems, subproblems_for
 from .case_data import case_data
 from .disturbance import forecast_disturbance, true_disturbance
 from .flight import fly_mpc, fly_open_loop, plan_bcd
@@ -39,7 +39,7 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
             flown, final_q = fly_open_loop(plan, data, d)
         elif case.method == "bcd":
             slots = case.scenario.bcd.slots
-            plan = plan_bcd(data, subproblems_for(data, slots, reuse, solver), slots, on_slot=on_slot)
+            plan = plan_bcd(data, bcd_subproblems(data, slots, reuse, solver), slots, on_slot=on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         else:  # the loader rejects other names
             raise ValueError(f"unknown method {case.method!r}")
