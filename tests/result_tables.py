@@ -9,8 +9,8 @@ import pandas as pd
 from uavsec_cli import store
 from uavsec_cli.records import TABLES
 
-# Measured times differ from run to run; everything else must match exactly.
-TIMING = {"cases": ["wall_s", "solver_s"], "slots": ["step_wall_s", "solver_s"],
+# Measured times and memory differ from run to run; everything else must match exactly.
+TIMING = {"cases": ["wall_s", "solver_s", "peak_rss_mb"], "slots": ["step_wall_s", "solver_s"],
           "users": [], "iterations": ["solver_s"]}
 
 

@@ -7,6 +7,7 @@ spawned worker processes.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -134,3 +135,36 @@ def slow_case(case: Case, on_slot=None) -> CaseResult:
         (Path(marker) / f"{case.case_id}-{os.getpid()}").touch()
     time.sleep(float(os.environ.get("UAVSEC_TEST_SLEEP", "0.4")))
     return fake_case(case, on_slot)
+
+
+def suicidal_case(case: Case, on_slot=None) -> CaseResult:
+    """fake_case, but seed 1 kills its own process with SIGKILL in the middle of the case."""
+    if case.seed == 1:
+        if on_slot is not None:
+            on_slot(0, 3)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return fake_case(case, on_slot)
+
+
+def hungry_case(case: Case, on_slot=None) -> CaseResult:
+    """fake_case, but seed 1 asks for 8 GB (only reserved, never touched: harmless without a limit)."""
+    if case.seed == 1:
+        block = np.empty(8 * 2**30 // 8)
+        del block
+    return fake_case(case, on_slot)
+
+
+class MarkedSleeper:
+    """fake_case; case ``case_id`` first leaves a marker "<case_id>-<pid>" in ``folder`` and sleeps.
+
+    A test finds the worker's pid in the marker and signals it from outside.
+    """
+
+    def __init__(self, folder: str, case_id: str, sleep_s: float = 60.0):
+        self.folder, self.case_id, self.sleep_s = folder, case_id, sleep_s
+
+    def __call__(self, case: Case, on_slot=None) -> CaseResult:
+        if case.case_id == self.case_id:
+            (Path(self.folder) / f"{case.case_id}-{os.getpid()}").touch()
+            time.sleep(self.sleep_s)
+        return fake_case(case, on_slot)

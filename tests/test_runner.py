@@ -37,8 +37,8 @@ def tables(root) -> dict[str, pd.DataFrame]:
     return {name: store.read_table(root, name) for name in TABLES}
 
 
-def assert_same_tables(a, b, drop=()):
-    """Two results folders hold identical tables (list columns compared by value)."""
+def assert_same_tables(a, b, drop=("peak_rss_mb",)):
+    """Two results folders hold identical tables (list columns compared by value), measured memory aside."""
     ta, tb = tables(a), tables(b)
     for name in TABLES:
         fa, fb = ta[name].drop(columns=list(drop), errors="ignore"), tb[name].drop(
@@ -260,3 +260,96 @@ def test_sigint_guard_blocks_the_signal_in_new_threads_and_still_interrupts():
             for _ in range(200):
                 time.sleep(0.01)
     assert not blocked()
+
+
+# --------------------------------------------------------------------------- dead workers, memory
+
+
+def _failed_logs(root, rows):
+    return {r["case_id"]: store.log_path(root, r["case_id"]).read_text()
+            for r in rows if r["status"] == "failed"}
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_worker_that_dies_mid_case_is_that_case_failed_and_the_sweep_finishes(tmp_path, workers):
+    rows = run_sweep(make_scenario(), make_cases(make_scenario()), tmp_path, doubles.suicidal_case,
+                     workers=workers, isolate=True, progress=False, scenario_text=TEXT)
+    root = tmp_path / "t"
+    dead = {c.case_id for c in make_cases(make_scenario()) if c.seed == 1}
+    logs = _failed_logs(root, rows)
+    assert set(logs) == dead and len(rows) == 6
+    assert all(r["status"] == "ok" for r in rows if r["case_id"] not in dead)
+    for log in logs.values():
+        assert "killed (SIGKILL), likely out of memory" in log and "exit code -9" in log
+    manifest = store.read_manifest(root)
+    assert manifest["state"] == "finished"
+    assert {cid for cid, e in manifest["cases"].items() if e["status"] == "failed"} == dead
+    recorder = doubles.Recorder()  # resume: everything is stored, nothing runs again
+    again = sweep(tmp_path, recorder)
+    assert recorder.ids == [] and all(r["resumed"] for r in again)
+
+
+def test_a_worker_killed_from_outside_fails_exactly_its_case(tmp_path):
+    marker = tmp_path / "marker"
+    marker.mkdir()
+    found = []
+
+    def kill_the_sleeper():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not found:
+            found.extend(marker.iterdir())
+            time.sleep(0.02)
+        for path in found[:1]:
+            os.kill(int(path.name.rsplit("-", 1)[1]), signal.SIGTERM)
+
+    killer = threading.Thread(target=kill_the_sleeper)
+    killer.start()
+    scenario = make_scenario(seeds=(0, 1))
+    cases = make_cases(scenario)
+    target = cases[1].case_id
+    rows = run_sweep(scenario, cases, tmp_path, doubles.MarkedSleeper(str(marker), target),
+                     workers=2, progress=False, scenario_text=TEXT)
+    killer.join()
+    assert found[0].name.rsplit("-", 1)[0] == target
+    logs = _failed_logs(tmp_path / "t", rows)
+    assert list(logs) == [target] and "ended by SIGTERM from outside" in logs[target]
+    assert sum(r["status"] == "ok" for r in rows) == 3
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_case_beyond_max_memory_fails_with_memoryerror(tmp_path, workers):
+    import resource
+
+    before = resource.getrlimit(resource.RLIMIT_AS)
+    rows = run_sweep(make_scenario(), make_cases(make_scenario()), tmp_path, doubles.hungry_case,
+                     workers=workers, progress=False, scenario_text=TEXT, max_memory=2 * 2**30)
+    assert resource.getrlimit(resource.RLIMIT_AS) == before  # inline: the limit was lifted again
+    logs = _failed_logs(tmp_path / "t", rows)
+    assert set(logs) == {c.case_id for c in make_cases(make_scenario()) if c.seed == 1}
+    assert all("MemoryError" in log for log in logs.values())
+    assert sum(r["status"] == "ok" for r in rows) == 4
+
+
+def test_without_a_limit_the_hungry_double_does_not_fail(tmp_path):
+    rows = sweep(tmp_path, doubles.hungry_case)  # the 8 GB are only reserved: the limit is what fails it
+    assert all(r["status"] == "ok" for r in rows)
+
+
+def test_peak_resident_memory_is_recorded_per_case(tmp_path):
+    sweep(tmp_path, fake_case, workers=2)
+    peaks = store.read_table(tmp_path / "t", "cases")["peak_rss_mb"]
+    assert peaks.notna().all() and (peaks > 10).all() and (peaks < 4000).all()
+
+
+def test_longest_cases_start_first_and_the_summary_keeps_the_scenario_order(tmp_path):
+    from uavsec_cli.runner import longest_first
+
+    cases = make_cases(make_scenario())
+    order = longest_first(cases, cost=lambda c: c.seed)
+    assert [c.seed for c in order] == [2, 2, 1, 1, 0, 0]
+    assert [c.case_id for c in order[::2]] == [cases[2].case_id, cases[1].case_id, cases[0].case_id]
+    recorder = doubles.Recorder()
+    rows = run_sweep(make_scenario(), cases, tmp_path, recorder, workers=1, progress=False,
+                     scenario_text=TEXT, cost=lambda c: c.seed)
+    assert recorder.ids == [c.case_id for c in order]
+    assert [r["case_id"] for r in rows] == [c.case_id for c in cases]

@@ -1,19 +1,37 @@
-"""How worker processes are started: a fork server that has imported the controller.
+"""Worker processes for cases: started by a fork server, replaced when one dies.
 
-Spawned workers each import numpy, scipy and cvxpy (about a second) before
-their first case. A fork server imports them once, in a single-threaded
-process of its own, and forks each worker from it, so workers start at once
-without forking a threaded parent. ``uavsec run`` starts the server first
-thing, so its imports overlap with the parent's own. Where fork servers are
-unavailable, workers are spawned. This module imports nothing heavy.
+Spawned workers each import numpy, scipy and cvxpy (seconds on a loaded
+machine) before their first case. A fork server imports them once, in a
+single-threaded process of its own, and forks each worker from it, so
+workers start at once without forking a threaded parent. ``uavsec run``
+starts the server first thing (:func:`prestart`), so its imports overlap
+with the parent's own. Where fork servers are unavailable, workers are
+spawned.
+
+:func:`run_tasks` hands one case at a time to each worker over a pipe and
+watches the workers' processes: a worker that dies mid-case (killed by the
+OS or from outside, out of memory, a crash inside a solver) is reported as a
+:class:`Death` of that case, with its exit code and the resident memory it
+was last seen with, and a new worker takes its place, so the other cases
+still run. This module imports nothing heavy.
 """
 
 from __future__ import annotations
 
+import collections
 import multiprocessing
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from multiprocessing.connection import wait
 
-PRELOAD = ["uavsec_cli.control.case_runner"]
+PRELOAD = ["uavsec_cli.control.case_runner", "uavsec_cli.runner"]
 START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C and memory [s]
+STOP_S = 5.0  # longest wait for a worker to exit when the pool closes [s]
 
 
 def context():
@@ -30,3 +48,232 @@ def prestart() -> None:
 
         multiprocessing.set_forkserver_preload(PRELOAD)
         forkserver.ensure_running()
+
+
+# --------------------------------------------------------------------------- memory
+
+
+def resident_mb(pid: int | str = "self", field: str = "VmHWM") -> float | None:
+    """A process's peak (``VmHWM``) or current (``VmRSS``) resident memory [MB]; None if unknown."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def reset_peak_rss() -> bool:
+    """Start this process's peak resident memory afresh (Linux ``clear_refs``); False if impossible."""
+    try:
+        with open("/proc/self/clear_refs", "w", encoding="ascii") as fh:
+            fh.write("5")
+    except OSError:
+        return False
+    return True
+
+
+def peak_rss_mb() -> float | None:
+    """This process's peak resident memory since :func:`reset_peak_rss` (or its start) [MB]."""
+    peak = resident_mb()
+    if peak is not None:
+        return peak
+    try:
+        import resource
+    except ImportError:
+        return None
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+
+
+# --------------------------------------------------------------------------- deaths
+
+
+@dataclass
+class Death:
+    """A worker process that ended while it ran a case."""
+
+    case: object
+    exitcode: int | None  # negative: the signal that ended it
+    wall_s: float  # from the case's start to the death [s]
+    peak_rss_mb: float | None  # the case's peak resident memory, as last seen [MB]
+
+    @property
+    def cause(self) -> str:
+        """What ended the worker, in words, e.g. "killed (SIGKILL), likely out of memory"."""
+        return describe_exit(self.exitcode)
+
+
+def signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+def describe_exit(exitcode: int | None) -> str:
+    """The likely cause of a worker's end from its exit code."""
+    if exitcode is None:
+        return "the worker process vanished (no exit code)"
+    if exitcode >= 0:
+        return f"the worker process exited with code {exitcode} in the middle of the case"
+    number = -exitcode
+    name = signal_name(number)
+    if number == signal.SIGKILL:
+        return (f"killed ({name}), likely out of memory (the kernel's OOM killer sends {name}; "
+                "so does `kill -9`)")
+    if number == signal.SIGABRT:
+        return (f"aborted ({name}): a crash inside native code (the solver), or an allocation "
+                "refused under --max-memory")
+    if number in (signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE):
+        return f"crashed ({name}) inside native code (the solver or a numerical library)"
+    return f"ended by {name} from outside"
+
+
+# --------------------------------------------------------------------------- workers
+
+
+def ignore_sigint() -> None:
+    """In a worker: Ctrl-C is the parent's business; it stops the workers.
+
+    SIGINT is blocked as well as ignored: a solver that installs its own
+    Ctrl-C handler while it runs (Clarabel does) would otherwise abort on the
+    terminal's Ctrl-C and hand back a spurious "failed" case.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+@contextmanager
+def sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while workers are started, so they inherit SIG_IGN from birth."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _worker_main(conn, task: Callable, report_slots: bool) -> None:
+    """A worker's loop: receive a case, run ``task(case, on_slot)``, send ("done", result)."""
+    ignore_sigint()
+    while True:
+        try:
+            case = conn.recv()
+        except (EOFError, OSError):
+            return
+        if case is None:
+            return
+        on_slot = (lambda i, n: conn.send(("slot", i, n))) if report_slots else None
+        conn.send(("done", task(case, on_slot)))
+
+
+class _Worker:
+    """One worker process, its pipe, and the case it is running."""
+
+    def __init__(self, ctx, task: Callable, report_slots: bool):
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.process = ctx.Process(target=_worker_main, args=(child, task, report_slots), daemon=True)
+        with sigint_ignored():
+            self.process.start()
+        child.close()
+        self.case = None
+        self.started = 0.0
+        self.peak_mb: float | None = None
+
+    def give(self, case) -> None:
+        self.case, self.started, self.peak_mb = case, time.perf_counter(), None
+        self.conn.send(case)
+
+    def watch_memory(self) -> None:
+        """Remember the running case's peak resident memory (the worker resets it per case)."""
+        peak = resident_mb(self.process.pid)
+        if peak is not None:
+            self.peak_mb = max(peak, self.peak_mb or 0.0)
+
+    def death(self) -> Death:
+        self.process.join(STOP_S)
+        death = Death(self.case, self.process.exitcode, time.perf_counter() - self.started, self.peak_mb)
+        self.close()
+        return death
+
+    def close(self) -> None:
+        """Ask the worker to exit; terminate it if it does not."""
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.conn.close()
+
+    def stop(self) -> None:
+        if self.process.is_alive():
+            self.process.terminate()
+
+
+def run_tasks(task: Callable, cases: Sequence, workers: int,
+              on_slot: Callable[[object, int, int], None] | None = None) -> Iterator[tuple[str, object]]:
+    """Run ``task(case, on_slot)`` for every case in ``workers`` processes, in the given order.
+
+    Yields ("done", result) as results arrive and ("died", :class:`Death`)
+    for a case whose worker process ended before it answered; that worker
+    is replaced while cases remain. ``on_slot(case, i, n)``, if given, is
+    called in this process when a worker reports a finished slot. On any
+    exception (Ctrl-C included) the workers are terminated.
+    """
+    ctx = context()
+    queue = collections.deque(cases)
+    pool: list[_Worker] = []
+    try:
+        for _ in range(min(workers, len(queue))):
+            pool.append(_Worker(ctx, task, on_slot is not None))
+        for worker in pool:
+            worker.give(queue.popleft())
+        while any(w.case is not None for w in pool):
+            busy = [w for w in pool if w.case is not None]
+            wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=WAIT_S)
+            for worker in busy:
+                event = _poll(worker)
+                if event is None:
+                    worker.watch_memory()
+                    continue
+                kind, value = event
+                if kind == "slot":
+                    on_slot(worker.case, *value)
+                    continue
+                if kind == "died":
+                    pool.remove(worker)
+                    if queue:
+                        pool.append(replacement := _Worker(ctx, task, on_slot is not None))
+                        replacement.give(queue.popleft())
+                else:
+                    worker.case = None
+                    if queue:
+                        worker.give(queue.popleft())
+                yield kind, value
+    finally:
+        for worker in pool:
+            worker.close()
+        deadline = time.monotonic() + STOP_S
+        for worker in pool:
+            worker.process.join(max(0.0, deadline - time.monotonic()))
+            worker.stop()
+            worker.process.join(1.0)
+
+
+def _poll(worker: _Worker):
+    """The worker's next event: ("slot", (i, n)), ("done", result), ("died", Death), or None."""
+    try:
+        if worker.conn.poll():
+            message = worker.conn.recv()
+            return (message[0], message[1:]) if message[0] == "slot" else ("done", message[1])
+    except (EOFError, OSError):  # the pipe broke: the worker is gone
+        return "died", worker.death()
+    if not worker.process.is_alive():
+        if worker.conn.poll():  # it answered, then ended
+            return _poll(worker)
+        return "died", worker.death()
+    return None

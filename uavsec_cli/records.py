@@ -15,6 +15,7 @@ CASES_COLUMNS = (
     "final_distance_m", "mean_secrecy_bps_hz", "mean_total_power_w",
     "mean_transmit_power_w", "energy_j", "wall_s", "solver_s",
     "method_solver",  # [solver] method: "sdp" | "vector"
+    "peak_rss_mb",  # peak resident memory of the process that ran the case [MB]
 )
 SLOTS_COLUMNS = (
     "case_id", "slot", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",

@@ -14,13 +14,11 @@ the optional extra ``uavsec[dask]``).
 
 from __future__ import annotations
 
-import multiprocessing
-import signal
+import functools
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import closing, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +33,6 @@ from uavsec_cli.errors import UsageError
 from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
 
 CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
-WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C [s]
 EXECUTORS = ("local", "dask")
 DASK_MISSING = "the dask executor needs the distributed package: pip install 'uavsec[dask]'"
 DASK_CLOSE_S = 10  # longest wait for the Dask client to close [s]
@@ -74,99 +71,124 @@ def _case_row(row: Mapping, case, wall_s: float) -> dict:
 
 def _failure_log(case, tb: str) -> str:
     """Log text of a case whose case function raised."""
+    return f"{_case_head(case)}\n\n{tb}"
+
+
+def _case_head(case) -> str:
     swept = ", ".join(f"{k}={v!r}" for k, v in case.swept)
     head = f"case {case.case_id} failed (method={case.method}, seed={case.seed}"
-    return f"{head}{', ' + swept if swept else ''})\n\n{tb}"
+    return f"{head}{', ' + swept if swept else ''})"
+
+
+@contextmanager
+def memory_limit(max_bytes: int | None) -> Iterator[None]:
+    """Cap this process's address space (RLIMIT_AS) at ``max_bytes`` while inside; None: no cap.
+
+    An allocation beyond the cap fails: numpy raises MemoryError (the case
+    is stored as failed with its traceback), a native library that cannot
+    handle a refused allocation aborts the worker (a dead worker, also a
+    failed case). The previous limit is restored on the way out.
+    """
+    if not max_bytes:
+        yield
+        return
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = int(max_bytes) if hard == resource.RLIM_INFINITY else min(int(max_bytes), hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
-                 on_slot: Callable[[int, int], None] | None = None) -> CaseOutcome:
+                 on_slot: Callable[[int, int], None] | None = None,
+                 max_memory: int | None = None) -> CaseOutcome:
     """Run one case and convert its rows to Arrow tables.
 
     Any exception from ``case_fn`` (or from rows that break the schema) makes
-    the case ``failed``, with the traceback as its log. ``KeyboardInterrupt``
-    is not caught: it stops the sweep.
+    the case ``failed``, with the traceback as its log; so does an allocation
+    beyond ``max_memory`` bytes of address space (MemoryError). The case's
+    peak resident memory is recorded (``peak_rss_mb``: of the process that
+    ran it, from the case's start where Linux can reset the peak).
+    ``KeyboardInterrupt`` is not caught: it stops the sweep.
     """
+    worker_pool.reset_peak_rss()
     start = time.perf_counter()
     try:
-        result = case_fn(case, on_slot=on_slot) if on_slot is not None else case_fn(case)
+        with memory_limit(max_memory):
+            result = case_fn(case, on_slot=on_slot) if on_slot is not None else case_fn(case)
         row = _case_row(result.case, case, time.perf_counter() - start)
+        row.setdefault("peak_rss_mb", worker_pool.peak_rss_mb())
         full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
         tables, log = store.case_tables(full, swept), result.log
     except Exception:
-        solver = getattr(getattr(case, "scenario", None), "solver", None)
-        row = store.failed_case_row(case.case_id, case.method, case.seed, dict(case.swept),
-                                    time.perf_counter() - start, getattr(solver, "method", None))
-        tables, log = store.case_tables(CaseResult(row), swept), _failure_log(case, traceback.format_exc())
+        tb = traceback.format_exc()  # before anything else allocates
+        result = None
+        tables = _failed_tables(case, swept, time.perf_counter() - start, worker_pool.peak_rss_mb())
+        log = _failure_log(case, tb)
     status = tables["cases"].column("status")[0].as_py()
     return CaseOutcome(case.case_id, status, tables, log)
+
+
+def _failed_tables(case, swept, wall_s: float, peak_rss_mb: float | None) -> dict[str, pa.Table]:
+    """The tables of a case that could not run: one ``cases`` row, status failed."""
+    solver = getattr(getattr(case, "scenario", None), "solver", None)
+    row = store.failed_case_row(case.case_id, case.method, case.seed, dict(case.swept), wall_s,
+                                getattr(solver, "method", None), peak_rss_mb=peak_rss_mb)
+    return store.case_tables(CaseResult(row), swept)
+
+
+def died_outcome(death: worker_pool.Death, swept: Sequence[pa.Field]) -> CaseOutcome:
+    """The failed case of a worker that died while running it, with the cause as its log."""
+    case = death.case
+    seen = (f", last seen at {death.peak_rss_mb:.0f} MB resident" if death.peak_rss_mb is not None else "")
+    log = (f"{_case_head(case)}\n\nits worker process died after {death.wall_s:.1f} s{seen}: "
+           f"{death.cause}\n(exit code {death.exitcode}; the other cases ran on in a new worker)\n")
+    tables = _failed_tables(case, swept, death.wall_s, death.peak_rss_mb)
+    return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
 
 
 # --------------------------------------------------------------------------- execution
 
 
-def _ignore_sigint() -> None:
-    """Pool initializer: Ctrl-C is the parent's business; it stops the workers.
-
-    SIGINT is blocked as well as ignored: a solver that installs its own
-    Ctrl-C handler while it runs (Clarabel does) would otherwise abort on the
-    terminal's Ctrl-C and hand back a spurious "failed" case.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-
-
-@contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore SIGINT while workers are spawned, so they inherit SIG_IGN from birth."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _stop_pool(pool: ProcessPoolExecutor, futures: Sequence[Future]) -> None:
-    """Cancel pending cases and terminate the workers still computing."""
-    for fut in futures:
-        fut.cancel()
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in processes:
-        proc.join(timeout=5)
-
-
-def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter) -> Iterator[CaseOutcome]:
+def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter,
+                max_memory: int | None = None) -> Iterator[CaseOutcome]:
     """Run cases one after another in this process, with a per-case slot bar."""
     for case in cases:
         reporter.case_started(case)
-        yield execute_case(case_fn, case, swept, on_slot=reporter.on_slot)
+        yield execute_case(case_fn, case, swept, on_slot=reporter.on_slot, max_memory=max_memory)
 
 
-def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int) -> Iterator[CaseOutcome]:
-    """Run cases in a process pool; yield outcomes as they complete."""
-    context = worker_pool.context()  # a fork server with the controller imported (uavsec_cli.pool)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
-    futures: list[Future] = []
-    try:
-        with _sigint_ignored():
-            futures = [pool.submit(execute_case, case_fn, case, swept) for case in cases]
-        pending = set(futures)
-        while pending:  # a timed wait, so a KeyboardInterrupt raised from another thread lands
-            done, pending = wait(pending, timeout=WAIT_S, return_when=FIRST_COMPLETED)
-            for fut in sorted(done, key=futures.index):
-                yield fut.result()
-    except BaseException:
-        _stop_pool(pool, futures)
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+def _task(case, on_slot, *, case_fn: CaseFn, swept, max_memory: int | None) -> CaseOutcome:
+    """What a pool worker runs for one case (module level, so that it pickles)."""
+    return execute_case(case_fn, case, swept, on_slot=on_slot, max_memory=max_memory)
+
+
+def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=None,
+              max_memory: int | None = None) -> Iterator[CaseOutcome]:
+    """Run cases in worker processes (uavsec_cli.pool); yield outcomes as they complete.
+
+    A worker that dies mid-case gives that case a failed outcome naming the
+    cause; a new worker runs the remaining cases. With one worker and a
+    reporter, the running case's slots are reported.
+    """
+    task = functools.partial(_task, case_fn=case_fn, swept=tuple(swept), max_memory=max_memory)
+    slot_bar = reporter if workers == 1 and getattr(reporter, "on_slot", None) else None
+    started: set[str] = set()
+
+    def on_slot(case, i, n):
+        if case.case_id not in started:
+            started.add(case.case_id)
+            slot_bar.case_started(case)
+        slot_bar.on_slot(i, n)
+
+    events = worker_pool.run_tasks(task, cases, workers, on_slot if slot_bar else None)
+    with closing(events):
+        for kind, value in events:
+            yield value if kind == "done" else died_outcome(value, swept)
 
 
 def dask_available() -> bool:
@@ -181,7 +203,8 @@ def dask_available() -> bool:
 _CASE_LOCK = threading.Lock()
 
 
-def execute_case_serially(case_fn: CaseFn, case, swept: Sequence[pa.Field]) -> CaseOutcome:
+def execute_case_serially(case_fn: CaseFn, case, swept: Sequence[pa.Field],
+                          max_memory: int | None = None) -> CaseOutcome:
     """:func:`execute_case`, one at a time per process: the Dask task.
 
     A Dask worker may run several tasks at once in threads, but the compiled
@@ -190,7 +213,7 @@ def execute_case_serially(case_fn: CaseFn, case, swept: Sequence[pa.Field]) -> C
     (``dask worker --nworkers N --nthreads 1``).
     """
     with _CASE_LOCK:
-        return execute_case(case_fn, case, swept)
+        return execute_case(case_fn, case, swept, max_memory=max_memory)
 
 
 def _dask_client(scheduler: str):
@@ -207,11 +230,14 @@ def _dask_client(scheduler: str):
 
 
 def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
-              client=None) -> Iterator[CaseOutcome]:
+              client=None, max_memory: int | None = None) -> Iterator[CaseOutcome]:
     """Run cases on the Dask cluster at ``scheduler``; yield outcomes as they complete.
 
     ``pure=False``: every case is its own task, never deduplicated or served
-    from the cluster's memory of an earlier, identical call. On Ctrl-C or an
+    from the cluster's memory of an earlier, identical call. A case whose
+    task fails on the cluster (its worker died more often than the scheduler's
+    ``allowed-failures``: KilledWorker, or any other error outside the case
+    function) is stored as failed with that error; the others go on. On Ctrl-C or an
     error the cases not yet finished are cancelled (a task already running on
     a worker finishes there, and its result is dropped). The client closes at
     the end, unless it was given connected (``client``): then its owner closes
@@ -225,9 +251,13 @@ def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
     futures: list = []
     try:
         futures = client.map(execute_case_serially, [case_fn] * len(cases), list(cases),
-                             [tuple(swept)] * len(cases), pure=False)
+                             [tuple(swept)] * len(cases), [max_memory] * len(cases), pure=False)
+        case_of = {fut.key: case for fut, case in zip(futures, cases)}
         for fut in distributed.as_completed(futures, loop=client.loop):  # wakes every 0.1 s
-            outcome = fut.result()
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # noqa: BLE001  (the task, not the case function, failed)
+                outcome = _lost_outcome(case_of[fut.key], swept, exc)
             fut.release()  # the parent has it; the cluster may forget it
             yield outcome
     except BaseException:
@@ -239,6 +269,17 @@ def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
     finally:
         if owned:
             _close_client(client)
+
+
+def _lost_outcome(case, swept, exc: BaseException) -> CaseOutcome:
+    """The failed case of a Dask task that did not return (e.g. KilledWorker: its worker died)."""
+    cause = f"{type(exc).__name__}: {exc}"
+    if type(exc).__name__ == "KilledWorker":
+        cause += ("\n(the Dask worker running it died, e.g. killed by the OS for its memory, "
+                  "as often as the scheduler allows; the other cases ran on)")
+    log = f"{_case_head(case)}\n\nthe Dask task did not return: {cause}\n"
+    tables = _failed_tables(case, swept, float("nan"), None)
+    return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
 
 
 def _close_client(client) -> None:
@@ -373,7 +414,8 @@ def _new_manifest(scenario, cases, done, workers, force, stale, root,
 def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int = 2,
               force: bool = False, progress: bool = True, *, scenario_text: str | None = None,
               label: str | None = None, executor: str = "local",
-              scheduler: str | None = None) -> list[dict]:
+              scheduler: str | None = None, isolate: bool = False, max_memory: int | None = None,
+              cost: Callable | None = None) -> list[dict]:
     """Run every incomplete case of a scenario and store the results.
 
     Parameters
@@ -388,8 +430,9 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
         ``case_fn(case, on_slot=None) -> CaseResult``; must pickle when ``workers > 1``
         or with Dask (and be importable on the Dask workers).
     workers : int
-        Process count of the local executor; 1 runs inline in this process
-        (with a per-case slot bar). Ignored with Dask.
+        Worker processes of the local executor; 1 runs inline in this
+        process unless ``isolate`` (either way with a per-case slot bar).
+        Ignored with Dask.
     force : bool
         Rerun and rewrite cases that are already complete.
     progress : bool
@@ -405,6 +448,17 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
     scheduler : str, optional
         The Dask scheduler's address, e.g. ``tcp://host:8786``; required with
         ``executor="dask"`` and only then.
+    isolate : bool
+        Run every case in a worker process, even with ``workers=1``: a case
+        whose process dies (out of memory, a crash in the solver, a signal)
+        is then stored as failed and the sweep goes on. ``uavsec run`` sets it.
+    max_memory : int, optional
+        Address space allowed per case [bytes] (RLIMIT_AS while the case
+        runs); beyond it the case fails (MemoryError). None: no limit.
+    cost : callable, optional
+        ``cost(case)``, an estimate of a case's run time; cases start in
+        decreasing cost (the stored tables and the summary do not depend on
+        the order).
 
     Returns
     -------
@@ -442,8 +496,9 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
                                  executor, scheduler)
         store.write_manifest(root, manifest)
         try:
-            _run_and_store(root, case_fn, todo, swept, workers, progress, len(done), manifest,
-                           scheduler if executor == "dask" else None)
+            plan = _Plan(workers, isolate, max_memory, scheduler if executor == "dask" else None)
+            _run_and_store(root, case_fn, longest_first(todo, cost), swept, plan, progress,
+                           len(done), manifest)
             manifest["state"] = "finished"
         except KeyboardInterrupt:
             manifest["state"] = "interrupted"
@@ -458,35 +513,56 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
     return sweep_summary(root, cases, ran={c.case_id for c in todo})
 
 
-def _run_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
-                   scheduler=None) -> None:
+@dataclass(frozen=True)
+class _Plan:
+    """How the cases of one run are executed (see :func:`run_sweep`)."""
+
+    workers: int
+    isolate: bool
+    max_memory: int | None
+    scheduler: str | None
+
+
+def longest_first(cases: Sequence, cost: Callable | None) -> list:
+    """Cases in decreasing estimated cost (stable: ties keep their order); as given without ``cost``.
+
+    Starting the longest cases first keeps every worker busy to the end of a
+    sweep instead of leaving one long case to run alone.
+    """
+    if cost is None:
+        return list(cases)
+    ranked = sorted(enumerate(cases), key=lambda ic: (-float(cost(ic[1])), ic[0]))
+    return [case for _, case in ranked]
+
+
+def _run_and_store(root, case_fn, todo, swept, plan: _Plan, progress, n_done, manifest) -> None:
     """Compute the cases to run and store each one as soon as it arrives.
 
     With a ``scheduler`` the cases run on that Dask cluster, else locally.
     """
     if not todo:
         return
-    client = _dask_client(scheduler) if scheduler is not None else None  # before any bar
+    client = _dask_client(plan.scheduler) if plan.scheduler is not None else None  # before any bar
     try:
-        _compute_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
-                           scheduler, client)
+        _compute_and_store(root, case_fn, todo, swept, plan, progress, n_done, manifest, client)
     finally:
         if client is not None:
             _close_client(client)
 
 
-def _compute_and_store(root, case_fn, todo, swept, workers, progress, n_done, manifest,
-                       scheduler, client) -> None:
+def _compute_and_store(root, case_fn, todo, swept, plan: _Plan, progress, n_done, manifest,
+                       client) -> None:
     """The body of :func:`_run_and_store`, once the Dask client (if any) is connected."""
-    workers = min(workers, len(todo))
-    inline = scheduler is None and workers == 1
-    with _reporter(progress, len(todo), n_done, inline=inline) as reporter:
-        if scheduler is not None:
-            outcomes = _run_dask(case_fn, todo, swept, scheduler, client)
+    workers = min(plan.workers, len(todo))
+    local = plan.scheduler is None
+    inline = local and workers == 1 and not plan.isolate
+    with _reporter(progress, len(todo), n_done, inline=local and workers == 1) as reporter:
+        if not local:
+            outcomes = _run_dask(case_fn, todo, swept, plan.scheduler, client, plan.max_memory)
         elif inline:
-            outcomes = _run_inline(case_fn, todo, swept, reporter)
+            outcomes = _run_inline(case_fn, todo, swept, reporter, plan.max_memory)
         else:
-            outcomes = _run_pool(case_fn, todo, swept, workers)
+            outcomes = _run_pool(case_fn, todo, swept, workers, reporter, plan.max_memory)
         with closing(outcomes):
             for outcome in outcomes:
                 store.write_case(root, outcome.tables, outcome.log)
@@ -514,6 +590,7 @@ def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[di
     return rows
 
 
-__all__ = ["CaseOutcome", "ResultsInUseError", "dask_available", "execute_case",
+__all__ = ["CaseOutcome", "ResultsInUseError", "dask_available", "died_outcome", "execute_case",
+           "longest_first", "memory_limit",
            "execute_case_serially", "run_sweep", "sweep_summary", "SUMMARY_COLUMNS", "EXECUTORS",
            "DASK_MISSING"]

@@ -73,7 +73,7 @@ _CASES_TYPES = {
     "case_id": STR, "method": STR, "seed": I64, "status": STR, "n_slots": I64,
     "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
     "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
-    "wall_s": F64, "solver_s": F64, "method_solver": STR,
+    "wall_s": F64, "solver_s": F64, "method_solver": STR, "peak_rss_mb": F64,
 }
 _SLOTS_TYPES = {
     **{name: F64 for name in SLOTS_COLUMNS},
@@ -186,12 +186,12 @@ def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str,
 
 
 def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float,
-                    method_solver: str | None = None) -> dict:
+                    method_solver: str | None = None, peak_rss_mb: float | None = None) -> dict:
     """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
     row = {name: math.nan for name in CASES_COLUMNS}
     row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
                n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan,
-               method_solver=method_solver)
+               method_solver=method_solver, peak_rss_mb=peak_rss_mb)
     row.update(swept)
     return row
 
