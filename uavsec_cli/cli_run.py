@@ -30,10 +30,41 @@ STATUS_STYLES = {"ok": "green", "infeasible": "bold yellow", "failed": "bold red
 
 
 def load_case_fn():
-    """The production case function, imported only when a run needs it."""
-    from uavsec_cli.control.case_runner import run_case
+    """The production case function, as a reference that is imported where cases run.
 
-    return run_case
+    Workers import it (their fork server has already); this process does
+    only when it runs cases itself (``--workers 1``).
+    """
+    import importlib.util
+
+    from uavsec_cli.runner import CaseFnRef
+
+    module, name = CASE_FN_PATH.rsplit(".", 1)
+    if importlib.util.find_spec(module) is None:
+        raise ModuleNotFoundError(f"No module named {module!r}")
+    return CaseFnRef(module, name)
+
+
+GB = 2**30
+MEMORY_MARGIN_GB = 1.0  # kept free of the workers' limits for this process and the system
+
+
+def machine_memory_gb() -> float | None:
+    """Physical memory of this machine [GB], None if unknown."""
+    import os
+
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / GB
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def default_max_memory_gb(workers: int) -> float | None:
+    """The machine's memory, less a margin, shared by the workers [GB]; None if unknown."""
+    total = machine_memory_gb()
+    if total is None:
+        return None
+    return max(0.5, (total - MEMORY_MARGIN_GB) / workers)
 
 
 def _case_fn_or_exit():
@@ -217,8 +248,10 @@ def run(
                                              help="The scenario file to run.")],
     out: Annotated[Path, typer.Option("--out", help="Parent folder of the results; "
                                       "they go to OUT/<scenario name>/.")] = Path("results"),
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes; 1 runs "
-                                         "in this process with a per-case slot bar.")] = 2,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes; a case "
+                                         "whose worker dies (out of memory, a solver crash) is "
+                                         "stored as failed and the others go on. 1 runs the "
+                                         "cases in this process, with a per-case slot bar.")] = 2,
     force: Annotated[bool, typer.Option("--force", help="Rerun cases that are already stored "
                                         "(default: skip them, so a rerun resumes).")] = False,
     executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
@@ -235,6 +268,11 @@ def run(
                                                help="Beam/AN solver: the paper's SDPs, or the "
                                                "rank-one vector SCA (solver.method).",
                                                show_default=False)] = None,
+    max_memory: Annotated[float | None, typer.Option(
+        "--max-memory", metavar="GB", show_default=False,
+        help="Memory (address space) allowed per case; a case that needs more is stored as "
+             "failed (MemoryError). Default: the machine's memory less 1 GB, divided by "
+             "--workers (local executor only).")] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
@@ -245,7 +283,22 @@ def run(
 
             pool.prestart()  # workers' imports overlap with this process's own
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
-        _run(scenario, out, workers, force, executor, scheduler, rebuild, method)
+        limit = _max_memory_bytes(max_memory, workers, executor)
+        _run(scenario, out, workers, force, executor, scheduler, rebuild, method, limit)
+
+
+def _max_memory_bytes(max_memory: float | None, workers: int, executor: str) -> int | None:
+    """``--max-memory`` in bytes, or its default; exit 2 if it is not a positive number.
+
+    On Dask the workers' machines are not this one: only an explicit value applies.
+    """
+    from uavsec_cli import cli
+
+    if max_memory is not None and not (math.isfinite(max_memory) and max_memory > 0):
+        cli.fail_bad_input(f"--max-memory: must be a positive number of GB, got {max_memory!r}")
+    if max_memory is None:
+        max_memory = default_max_memory_gb(workers) if executor == "local" else None
+    return None if max_memory is None else int(max_memory * GB)
 
 
 def _check_executor(executor: str, scheduler: str | None) -> None:
@@ -264,9 +317,11 @@ def _check_executor(executor: str, scheduler: str | None) -> None:
 
 
 def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "local",
-         scheduler: str | None = None, rebuild: bool = False, method: str | None = None) -> None:
+         scheduler: str | None = None, rebuild: bool = False, method: str | None = None,
+         max_memory: int | None = None) -> None:
     """The body of :func:`run`."""
     from uavsec_cli import cli, store
+    from uavsec_cli.control.estimate import case_cost
     from uavsec_cli.runner import run_sweep
 
     prepared = None
@@ -277,7 +332,8 @@ def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "
         with cli.exit_on_bad_input():  # the folder is in use by another run
             rows = run_sweep(scenario_obj, cases, out, case_fn, workers=workers, force=force,
                              progress=True, scenario_text=text, label=str(root),
-                             executor=executor, scheduler=scheduler)
+                             executor=executor, scheduler=scheduler, max_memory=max_memory,
+                             cost=case_cost)
     except KeyboardInterrupt:
         if prepared is None:
             raise typer.Exit(EXIT_INTERRUPTED) from None

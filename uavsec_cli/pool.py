@@ -23,12 +23,13 @@ import multiprocessing
 import signal
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 
-PRELOAD = ["uavsec_cli.control.case_runner", "uavsec_cli.runner"]
+PRELOAD = ["uavsec_cli.control.case_runner"]
 START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
 WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C and memory [s]
 STOP_S = 5.0  # longest wait for a worker to exit when the pool closes [s]
@@ -85,6 +86,63 @@ def peak_rss_mb() -> float | None:
     except ImportError:
         return None
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+
+
+@contextmanager
+def memory_limit(max_bytes: int | None) -> Iterator[None]:
+    """Cap this process's address space (RLIMIT_AS) at ``max_bytes`` while inside; None: no cap.
+
+    An allocation beyond the cap fails: numpy raises MemoryError (the case
+    is stored as failed with its traceback), a native library that cannot
+    handle a refused allocation aborts the worker (a dead worker, also a
+    failed case). The previous limit is restored on the way out.
+    """
+    if not max_bytes:
+        yield
+        return
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = int(max_bytes) if hard == resource.RLIM_INFINITY else min(int(max_bytes), hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
+# --------------------------------------------------------------------------- one case
+
+
+@dataclass
+class Computed:
+    """What running one case's function gave: its result, or the traceback of its exception."""
+
+    result: object | None  # the CaseResult, None if the function raised
+    wall_s: float
+    peak_rss_mb: float | None
+    traceback: str = ""
+    case: object = None  # the case, when it travels back from a worker
+
+
+def compute_case(case_fn: Callable, case, on_slot=None, max_memory: int | None = None) -> Computed:
+    """Run ``case_fn(case)`` under the memory limit; catch any exception (not KeyboardInterrupt)."""
+    reset_peak_rss()
+    start = time.perf_counter()
+    try:
+        with memory_limit(max_memory):
+            result = case_fn(case, on_slot=on_slot) if on_slot is not None else case_fn(case)
+    except Exception:
+        tb = traceback.format_exc()
+        return Computed(None, time.perf_counter() - start, peak_rss_mb(), tb)
+    return Computed(result, time.perf_counter() - start, peak_rss_mb())
+
+
+def compute_task(case, on_slot, *, case_fn: Callable, max_memory: int | None) -> Computed:
+    """A worker's task for one case: :func:`compute_case`, the case attached."""
+    computed = compute_case(case_fn, case, on_slot, max_memory)
+    computed.case = case
+    return computed
 
 
 # --------------------------------------------------------------------------- deaths
@@ -169,7 +227,10 @@ def _worker_main(conn, task: Callable, report_slots: bool) -> None:
         if case is None:
             return
         on_slot = (lambda i, n: conn.send(("slot", i, n))) if report_slots else None
-        conn.send(("done", task(case, on_slot)))
+        try:
+            conn.send(("done", task(case, on_slot)))
+        except (BrokenPipeError, EOFError, OSError):  # the parent stopped listening: it is ending
+            return
 
 
 class _Worker:
@@ -227,6 +288,7 @@ def run_tasks(task: Callable, cases: Sequence, workers: int,
     ctx = context()
     queue = collections.deque(cases)
     pool: list[_Worker] = []
+    finished = False
     try:
         for _ in range(min(workers, len(queue))):
             pool.append(_Worker(ctx, task, on_slot is not None))
@@ -254,8 +316,11 @@ def run_tasks(task: Callable, cases: Sequence, workers: int,
                     if queue:
                         worker.give(queue.popleft())
                 yield kind, value
+        finished = True
     finally:
         for worker in pool:
+            if not finished and worker.case is not None:
+                worker.stop()  # interrupted: a running case is not waited for
             worker.close()
         deadline = time.monotonic() + STOP_S
         for worker in pool:

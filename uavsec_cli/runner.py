@@ -42,6 +42,25 @@ SUMMARY_COLUMNS = (
 )
 
 
+@dataclass(frozen=True)
+class CaseFnRef:
+    """A case function named by module and attribute, imported where it is first called.
+
+    It pickles as its two names, so the parent of a worker pool never
+    imports the controller (numpy, scipy, cvxpy): the workers' fork server
+    has it already.
+    """
+
+    module: str
+    name: str
+
+    def __call__(self, case, on_slot=None):
+        import importlib
+
+        fn = getattr(importlib.import_module(self.module), self.name)
+        return fn(case, on_slot=on_slot) if on_slot is not None else fn(case)
+
+
 @dataclass
 class CaseOutcome:
     """What a worker hands back for one case: Arrow tables ready to store, and the log."""
@@ -80,29 +99,6 @@ def _case_head(case) -> str:
     return f"{head}{', ' + swept if swept else ''})"
 
 
-@contextmanager
-def memory_limit(max_bytes: int | None) -> Iterator[None]:
-    """Cap this process's address space (RLIMIT_AS) at ``max_bytes`` while inside; None: no cap.
-
-    An allocation beyond the cap fails: numpy raises MemoryError (the case
-    is stored as failed with its traceback), a native library that cannot
-    handle a refused allocation aborts the worker (a dead worker, also a
-    failed case). The previous limit is restored on the way out.
-    """
-    if not max_bytes:
-        yield
-        return
-    import resource
-
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    cap = int(max_bytes) if hard == resource.RLIM_INFINITY else min(int(max_bytes), hard)
-    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
-    try:
-        yield
-    finally:
-        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
-
-
 def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
                  on_slot: Callable[[int, int], None] | None = None,
                  max_memory: int | None = None) -> CaseOutcome:
@@ -115,22 +111,25 @@ def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
     ran it, from the case's start where Linux can reset the peak).
     ``KeyboardInterrupt`` is not caught: it stops the sweep.
     """
-    worker_pool.reset_peak_rss()
-    start = time.perf_counter()
-    try:
-        with memory_limit(max_memory):
-            result = case_fn(case, on_slot=on_slot) if on_slot is not None else case_fn(case)
-        row = _case_row(result.case, case, time.perf_counter() - start)
-        row.setdefault("peak_rss_mb", worker_pool.peak_rss_mb())
-        full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
-        tables, log = store.case_tables(full, swept), result.log
-    except Exception:
-        tb = traceback.format_exc()  # before anything else allocates
-        result = None
-        tables = _failed_tables(case, swept, time.perf_counter() - start, worker_pool.peak_rss_mb())
-        log = _failure_log(case, tb)
-    status = tables["cases"].column("status")[0].as_py()
-    return CaseOutcome(case.case_id, status, tables, log)
+    return outcome_of(case, worker_pool.compute_case(case_fn, case, on_slot, max_memory), swept)
+
+
+def outcome_of(case, computed: worker_pool.Computed, swept: Sequence[pa.Field]) -> CaseOutcome:
+    """A computed case as Arrow tables and its log; rows outside the contract fail the case."""
+    if computed.result is not None:
+        try:
+            result = computed.result
+            row = _case_row(result.case, case, computed.wall_s)
+            row.setdefault("peak_rss_mb", computed.peak_rss_mb)
+            full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
+            tables, log = store.case_tables(full, swept), result.log
+            return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
+        except Exception:
+            computed = worker_pool.Computed(None, computed.wall_s, computed.peak_rss_mb,
+                                            traceback.format_exc())
+    tables = _failed_tables(case, swept, computed.wall_s, computed.peak_rss_mb)
+    return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables,
+                       _failure_log(case, computed.traceback))
 
 
 def _failed_tables(case, swept, wall_s: float, peak_rss_mb: float | None) -> dict[str, pa.Table]:
@@ -162,11 +161,6 @@ def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter,
         yield execute_case(case_fn, case, swept, on_slot=reporter.on_slot, max_memory=max_memory)
 
 
-def _task(case, on_slot, *, case_fn: CaseFn, swept, max_memory: int | None) -> CaseOutcome:
-    """What a pool worker runs for one case (module level, so that it pickles)."""
-    return execute_case(case_fn, case, swept, on_slot=on_slot, max_memory=max_memory)
-
-
 def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=None,
               max_memory: int | None = None) -> Iterator[CaseOutcome]:
     """Run cases in worker processes (uavsec_cli.pool); yield outcomes as they complete.
@@ -175,7 +169,8 @@ def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=No
     cause; a new worker runs the remaining cases. With one worker and a
     reporter, the running case's slots are reported.
     """
-    task = functools.partial(_task, case_fn=case_fn, swept=tuple(swept), max_memory=max_memory)
+    # Workers only compute (no Arrow, no pandas there); this process makes the tables.
+    task = functools.partial(worker_pool.compute_task, case_fn=case_fn, max_memory=max_memory)
     slot_bar = reporter if workers == 1 and getattr(reporter, "on_slot", None) else None
     started: set[str] = set()
 
@@ -185,10 +180,13 @@ def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=No
             slot_bar.case_started(case)
         slot_bar.on_slot(i, n)
 
+    # pyarrow imports pandas on the first conversion of rows: have that happen
+    # now, while the fork server is still importing the controller.
+    pa.array([0.0])
     events = worker_pool.run_tasks(task, cases, workers, on_slot if slot_bar else None)
     with closing(events):
         for kind, value in events:
-            yield value if kind == "done" else died_outcome(value, swept)
+            yield outcome_of(value.case, value, swept) if kind == "done" else died_outcome(value, swept)
 
 
 def dask_available() -> bool:
@@ -590,7 +588,7 @@ def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[di
     return rows
 
 
-__all__ = ["CaseOutcome", "ResultsInUseError", "dask_available", "died_outcome", "execute_case",
-           "longest_first", "memory_limit",
+__all__ = ["CaseFnRef", "CaseOutcome", "ResultsInUseError", "dask_available", "died_outcome", "execute_case",
+           "longest_first", "outcome_of",
            "execute_case_serially", "run_sweep", "sweep_summary", "SUMMARY_COLUMNS", "EXECUTORS",
            "DASK_MISSING"]

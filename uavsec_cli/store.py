@@ -33,8 +33,8 @@ from contextlib import contextmanager
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -48,6 +48,9 @@ from uavsec_cli.records import (
     USERS_COLUMNS,
     CaseResult,
 )
+
+if TYPE_CHECKING:  # pandas is imported by pyarrow's to_pandas when a table is read, not before
+    import pandas as pd
 
 F64 = pa.float64()
 I64 = pa.int64()
@@ -355,7 +358,7 @@ def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
 # --------------------------------------------------------------------------- reading
 
 
-def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
+def read_table(results_dir: str | os.PathLike, table: str) -> "pd.DataFrame":
     """All case files of one table, concatenated and sorted by case, slot, user, iteration.
 
     Only complete cases are read. With no case, the result is empty but has

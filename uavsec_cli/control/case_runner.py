@@ -30,12 +30,15 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     flown, final_q, log = [], data.start.copy(), ""
     try:
         reuse = case.scenario.solver.reuse
+
+        def problems():  # built when the first slot needs them (not at all if start == goal)
+            return subproblems_for(data, data.horizon_slots, reuse, solver)
+
         if case.method == "online_mpc":  # slots flown before an exception are kept
-            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse, solver),
-                                     on_slot, flown=flown)
+            flown, final_q = fly_mpc(data, d, problems, on_slot, flown=flown)
         elif case.method == "offline_mpc":
             forecast = forecast_disturbance(case.scenario.disturbance, data.motion.slot_s, d)
-            plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
+            plan, _ = fly_mpc(data, forecast, problems, on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         elif case.method == "bcd":
             slots = case.scenario.bcd.slots

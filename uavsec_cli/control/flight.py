@@ -38,7 +38,8 @@ def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return it.v[j].copy(), rank_one_vector(it.W[j]), rank_one_vector(it.M[j]), rank1_gap(it.W[j])
 
 
-def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
+def fly_mpc(data: CaseData, disturbance: np.ndarray,
+            problems: Subproblems | Callable[[], Subproblems],
             on_slot: Callable[[int, int], None] | None = None,
             flown: list[FlownSlot] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
     """Algorithm 1: re-plan every slot from the measured position, apply the first slot.
@@ -46,6 +47,8 @@ def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
     ``disturbance`` (max_slots, 3) is what actually moves the UAV. Returns the
     flown slots and the final position. Slots are appended to ``flown`` if it
     is given, so a caller still has the slots flown before an exception.
+    ``problems`` may be a function that returns them: it is called before the
+    first slot that needs them, so a case that starts at its goal builds none.
     """
     q = data.start.copy()
     v_prev = data.v_initial.copy()
@@ -55,6 +58,8 @@ def fly_mpc(data: CaseData, disturbance: np.ndarray, problems: Subproblems,
         if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:  # eps of Algorithm 1
             break
         t0 = time.perf_counter()
+        if callable(problems):
+            problems = problems()
         warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
         out = alternate(warm, data, problems, v_prev, data.inner_iterations)
         plan = out.iterate
