@@ -156,3 +156,28 @@ def test_run_sweep_checks_executor_and_scheduler(tmp_path):
             run_sweep(scenario, cases, tmp_path, doubles.fake_case, progress=False, **kwargs)
     assert not any(tmp_path.iterdir())
     assert runner.dask_available()
+
+
+def test_a_lost_dask_worker_is_that_case_failed_and_the_others_are_stored(tmp_path):
+    """A worker that dies mid-case (SIGKILL), as often as the scheduler allows: KilledWorker.
+
+    No retries, so the first death ends the case, and one task at a time per
+    worker, so a death hits only the case that caused it.
+    """
+    import dask
+
+    settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
+    with dask.config.set(settings), distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None) as lossy:
+        scenario = doubles.make_scenario()
+        cases = doubles.make_cases(scenario)
+        rows = run_sweep(scenario, cases, tmp_path, doubles.suicidal_case, progress=False,
+                         scenario_text='name = "t"\n', executor="dask",
+                         scheduler=lossy.scheduler_address)
+    dead = {c.case_id for c in cases if c.seed == 1}
+    assert {r["case_id"] for r in rows if r["status"] == "failed"} == dead
+    assert sum(r["status"] == "ok" for r in rows) == 4
+    log = store.log_path(tmp_path / "t", sorted(dead)[0]).read_text()
+    assert "KilledWorker" in log and "the Dask worker running it died" in log
+    assert store.read_manifest(tmp_path / "t")["state"] == "finished"
