@@ -184,11 +184,11 @@ def test_validate_prints_resolved_toml_and_cases(tmp_path):
     assert result.stdout.startswith(resolved)
     assert parse_scenario(tomllib.loads(resolved)) == scenario
     cases = expand_cases(scenario)
-    assert len(cases) == 2 * 2 * 2 * 2
+    assert len(cases) == 2 * 2 * 2 + 2 * 2  # online_mpc: every point; bcd ignores mpc.horizon
     for case in cases:
         assert case.case_id in result.stdout
     assert "mpc.horizon" in result.stdout and "users.count" in result.stdout
-    assert result.stdout.rstrip().endswith("16 cases")
+    assert result.stdout.rstrip().endswith("12 cases")
     assert result.stderr == ""
 
 

@@ -21,7 +21,7 @@ from uavsec_cli.scenario import (
     scenario_to_toml,
 )
 from uavsec_cli.scenario.loader import dumps_toml
-from uavsec_cli.scenario.schema import DEFAULT_USERS, Scenario, User
+from uavsec_cli.scenario.schema import DEFAULT_USERS, MPC, Scenario, User
 
 # Every key of SPEC §9, none at its default.
 FULL = """
@@ -309,7 +309,8 @@ def test_dumps_toml_round_trips_scalars(table):
 def test_expansion_count_and_order():
     s = parse(FULL)
     cases = expand_cases(s)
-    assert len(cases) == 3 * 2 * 2 * 3 * 2  # sweep product × methods × seeds
+    # sweep product × methods × seeds, but bcd ignores mpc.horizon: its 3 horizons are one case
+    assert len(cases) == 3 * 2 * 2 * 2 * 2 + 2 * 2 * 2
     first = cases[0]
     assert first.swept == (("mpc.horizon", 1), ("limits.an_power_min_w", 0.0), ("users.count", 1))
     assert (first.method, first.seed) == ("online_mpc", 0)
@@ -322,7 +323,10 @@ def test_expansion_count_and_order():
 def test_sweep_point_is_applied():
     for case in expand_cases(parse(FULL)):
         swept = dict(case.swept)
-        assert case.scenario.mpc.horizon == swept["mpc.horizon"]
+        if case.method == "bcd":  # not a key BCD reads: resolved to the default, not swept
+            assert swept["mpc.horizon"] is None and case.scenario.mpc.horizon == MPC().horizon
+        else:
+            assert case.scenario.mpc.horizon == swept["mpc.horizon"]
         assert case.scenario.limits.an_power_min_w == swept["limits.an_power_min_w"]
 
 
@@ -366,3 +370,55 @@ def test_swept_and_fixed_value_give_the_same_case():
     swept = expand_cases(parse('[sweep]\n"mpc.horizon" = [7]'))[0]
     fixed = expand_cases(parse("[mpc]\nhorizon = 7"))[0]
     assert swept.case_id == fixed.case_id
+
+
+# --------------------------------------------------------------------------
+# Keys a method ignores: no case twice
+# --------------------------------------------------------------------------
+
+FORECAST_SWEEP = """
+methods = ["bcd", "offline_mpc", "online_mpc"]
+seeds = [0, 1]
+[disturbance]
+model = "wind"
+wind_mps = [0.0, 4.0, 0.0]
+[sweep]
+"disturbance.forecast" = ["none", "mean", "exact"]
+"""
+
+
+def test_a_key_a_method_ignores_does_not_repeat_its_cases():
+    cases = expand_cases(parse(FORECAST_SWEEP))
+    by_method = {m: [c for c in cases if c.method == m] for m in ("bcd", "offline_mpc", "online_mpc")}
+    assert len(by_method["offline_mpc"]) == 3 * 2  # the forecast is offline_mpc's
+    assert len(by_method["bcd"]) == len(by_method["online_mpc"]) == 2  # once per seed
+    for case in by_method["bcd"] + by_method["online_mpc"]:
+        assert case.swept == (("disturbance.forecast", None),)
+        assert case.scenario.disturbance.forecast == "none"
+    assert len({c.case_id for c in cases}) == len(cases)
+    assert [c.case_id for c in expand_cases(parse(FORECAST_SWEEP))] == [c.case_id for c in cases]
+
+
+def test_an_ignored_key_does_not_change_the_case_id():
+    swept = {c.method: c.case_id for c in expand_cases(parse(FORECAST_SWEEP)) if c.seed == 0}
+    fixed = parse(FORECAST_SWEEP.replace('[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]',
+                                         '[bcd]\nslots = 40').replace('model = "wind"',
+                                                                      'model = "wind"\nforecast = "exact"'))
+    again = {c.method: c.case_id for c in expand_cases(fixed) if c.seed == 0}
+    assert again["online_mpc"] == swept["online_mpc"]  # neither the forecast nor bcd.slots: same case
+    assert again["bcd"] == swept["bcd"]  # bcd.slots = 40 is the default, the forecast is ignored
+
+
+def test_bcd_runs_once_for_every_mpc_horizon_and_without_disturbance_nothing_is_swept_twice():
+    text = 'methods = ["bcd", "online_mpc"]\n[sweep]\n"mpc.horizon" = [1, 3]\n"disturbance.std_m" = [0.0, 5.0]'
+    cases = expand_cases(parse(text))  # model "none": std_m means nothing to anyone
+    assert [(c.method, dict(c.swept)["mpc.horizon"]) for c in cases] == [
+        ("bcd", None), ("online_mpc", 1), ("online_mpc", 3)]
+    assert all(dict(c.swept)["disturbance.std_m"] is None for c in cases)
+
+
+def test_a_mean_forecast_without_wind_is_no_forecast():
+    text = ('methods = ["offline_mpc"]\n[disturbance]\nmodel = "gaussian"\nstd_m = 2.0\n'
+            '[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]')
+    cases = expand_cases(parse(text))
+    assert [dict(c.swept)["disturbance.forecast"] for c in cases] == ["none", "exact"]

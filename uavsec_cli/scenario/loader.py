@@ -147,20 +147,70 @@ def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Sc
 
 
 def expand_cases(scenario: Scenario) -> list[Case]:
-    """All cases of a scenario: sweep points × methods × seeds.
+    """All cases of a scenario: sweep points × methods × seeds, each distinct case once.
 
     The order is deterministic: sweep points in the cartesian order of the
     sweep keys as written in the file (the last key varies fastest), then
     methods, then seeds, each in their listed order.
+
+    Keys a method does not read (:func:`ignored_keys`) are set to their
+    defaults in that method's cases and their swept values to None, so two
+    sweep points that differ only in such keys give that method one case
+    (the first), not two identical ones.
     """
-    cases = []
+    cases, seen = [], set()
     for point in _sweep_points(scenario):
         resolved = _apply_point(scenario, point)
         for method in scenario.methods:
+            effective, ignored = method_view(resolved, method)
+            swept = tuple((key, None if key in ignored else value) for key, value in point)
             for seed in scenario.seeds:
-                cid = case_id(resolved, method, seed)
-                cases.append(Case(cid, resolved, method, seed, swept=point))
+                cid = case_id(effective, method, seed)
+                if cid not in seen:
+                    seen.add(cid)
+                    cases.append(Case(cid, effective, method, seed, swept=swept))
     return cases
+
+
+# Keys a method never reads (docs/decisions.md, "Keys a method ignores"):
+# the forecast only steers offline_mpc's plan; bcd.slots is only BCD's plan
+# length; BCD plans once over its own slots, to convergence, so the MPC's
+# horizon, inner iterations and slot cap do not enter it (its disturbance is
+# drawn from the case's seed, and a longer draw starts with the same values).
+IGNORED_BY_METHOD: dict[str, tuple[str, ...]] = {
+    "online_mpc": ("disturbance.forecast", "bcd.slots"),
+    "offline_mpc": ("bcd.slots",),
+    "bcd": ("disturbance.forecast", "mpc.horizon", "mpc.inner_iterations", "mpc.max_slots"),
+}
+# Keys no method reads under a disturbance model: without a disturbance its
+# size, wind and forecast mean nothing; a Gaussian one has no wind.
+IGNORED_BY_MODEL: dict[str, tuple[str, ...]] = {
+    "none": ("disturbance.std_m", "disturbance.wind_mps", "disturbance.forecast"),
+    "gaussian": ("disturbance.wind_mps",),
+    "wind": (),
+}
+
+
+def ignored_keys(scenario: Scenario, method: str) -> tuple[str, ...]:
+    """The dotted keys whose value cannot change ``method``'s case of this (sweep-applied) scenario."""
+    keys = IGNORED_BY_METHOD.get(method, ()) + IGNORED_BY_MODEL.get(scenario.disturbance.model, ())
+    return tuple(dict.fromkeys(keys))
+
+
+def method_view(scenario: Scenario, method: str) -> tuple[Scenario, frozenset[str]]:
+    """The scenario as ``method`` sees it: its ignored keys at their defaults; and those keys.
+
+    A "mean" forecast of a disturbance without wind is a zero forecast, as
+    "none" is, and is resolved to "none".
+    """
+    ignored = ignored_keys(scenario, method)
+    for key in ignored:
+        table, name = key.split(".")
+        scenario = _set_key(scenario, key, getattr(_TABLES[table](), name))
+    d = scenario.disturbance
+    if d.forecast == "mean" and d.model != "wind":
+        scenario = _set_key(scenario, "disturbance.forecast", "none")
+    return scenario, frozenset(ignored)
 
 
 def case_id(scenario: Scenario, method: str, seed: int) -> str:
