@@ -26,6 +26,9 @@ position_m = [600, 300]
 [[users]]
 position_m = [1200, -300]
 
+[eavesdropper]
+position_m = [900, 250]
+
 [sweep]
 "mpc.horizon" = [1, 3]
 "users.count" = [1, 2]
@@ -188,8 +191,26 @@ def test_validate_prints_resolved_toml_and_cases(tmp_path):
     for case in cases:
         assert case.case_id in result.stdout
     assert "mpc.horizon" in result.stdout and "users.count" in result.stdout
+    assert "users in force: 2 at [600.0, 300.0], [1200.0, -300.0] m" in result.stdout
+    assert "users.count sweeps the first 1, 2 of them" in result.stdout
+    assert "eavesdropper at [900.0, 250.0] m" in result.stdout
     assert result.stdout.rstrip().endswith("12 cases")
     assert result.stderr == ""
+
+
+@pytest.mark.parametrize(("text", "key"), [
+    ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1, 2]\n", "users"),
+    ("[[users]]\nposition_m = [1, 2]\n", "eavesdropper"),
+])
+def test_no_users_or_no_eavesdropper_exits_2_naming_it(tmp_path, text, key):
+    path = tmp_path / "unplaced.toml"
+    path.write_text(text)
+    result = validate(path)
+    assert result.exit_code == 2 and result.stdout == ""
+    assert result.stderr.startswith(f"error: {path}: {key}: missing") and result.stderr.count("\n") == 1
+    ran = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert ran.exit_code == 2 and f"{key}: missing" in ran.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_validate_needs_an_argument():

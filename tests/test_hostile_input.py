@@ -178,7 +178,8 @@ def test_values_that_cannot_work_are_rejected_naming_the_key(tmp_path, text, key
 ])
 def test_array_axis_is_normalised_without_overflow(tmp_path, axis, expected):
     path = tmp_path / "axis.toml"
-    path.write_text(f"[uav]\narray_axis = {hostile._value(axis)}\n")
+    path.write_text(f"[uav]\narray_axis = {hostile._value(axis)}\n"
+                    "[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n")
     result = invoke("validate", path)
     assert result.exit_code == 0, result.output
     resolved = tomllib.loads(result.stdout[:result.stdout.index("\n[disturbance]")])

@@ -109,9 +109,24 @@ forecast = "mean"
 """
 
 
+# The default users and eavesdropper, for fragments that do not place their own.
+PLACED = "".join(f"\n[[users]]\nposition_m = {list(u.position_m)}\n" for u in DEFAULT_USERS) + (
+    f"\n[eavesdropper]\nposition_m = {list(Scenario().eavesdropper.position_m)}\n")
+
+
+def placed(text: str) -> str:
+    """``text`` with the default users and eavesdropper added where it has none."""
+    data = tomllib.loads(text)
+    extra = "".join(f"\n[[users]]\nposition_m = {list(u.position_m)}\n" for u in DEFAULT_USERS) \
+        if "users" not in data else ""
+    if "eavesdropper" not in data:
+        extra += f"\n[eavesdropper]\nposition_m = {list(Scenario().eavesdropper.position_m)}\n"
+    return text + extra
+
+
 def parse(text: str) -> Scenario:
-    """Validate TOML text as if it came from the file x.toml."""
-    return parse_scenario(tomllib.loads(text), "x.toml")
+    """Validate TOML text as if it came from the file x.toml (users and eavesdropper placed)."""
+    return parse_scenario(tomllib.loads(placed(text)), "x.toml")
 
 
 def error_of(text: str) -> ScenarioError:
@@ -134,15 +149,23 @@ def test_defaults_match_table_1():
     assert (s.limits.z_min_m, s.limits.z_max_m) == (500.0, 900.0)
 
 
-def test_empty_file_is_the_defaults(tmp_path):
-    path = tmp_path / "empty.toml"
-    path.write_text("")
+def test_a_file_with_users_and_eavesdropper_only_is_the_defaults(tmp_path):
+    path = tmp_path / "placed.toml"
+    path.write_text(PLACED)
     assert load_scenario(path) == Scenario()
 
 
-def test_no_users_key_means_default_users():
-    assert parse("[mpc]\nhorizon = 2").users == DEFAULT_USERS
-
+@pytest.mark.parametrize(("text", "key"), [
+    ("", "users"),
+    ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1.0, 2.0]", "users"),
+    ("[[users]]\nposition_m = [1.0, 2.0]", "eavesdropper"),
+    ("[[users]]\nposition_m = [1.0, 2.0]\n[eavesdropper]\n", "eavesdropper.position_m"),
+])
+def test_no_users_or_no_eavesdropper_is_an_error_naming_it(text, key):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(tomllib.loads(text), "x.toml")
+    assert info.value.key == key and "missing" in info.value.reason
+    assert str(info.value).startswith(f"x.toml: {key}: missing")
 
 def test_full_file_sets_every_key():
     s = parse(FULL)

@@ -86,6 +86,8 @@ def cases_table(cases: Sequence[Case], title: str | None = None) -> Table:
 
 
 def _format_value(value: object) -> str:
+    if value is None:  # a swept key the case's method does not read
+        return "-"
     if isinstance(value, tuple):
         return "[" + ", ".join(_format_value(v) for v in value) + "]"
     return repr(value) if isinstance(value, float) else str(value)
@@ -109,7 +111,19 @@ def validate(
     typer.echo(scenario_to_toml(resolved), nl=False)
     console = stdout_console()
     console.print(cases_table(cases, title="cases"))
+    console.print(placement_lines(resolved), markup=False, soft_wrap=True)
     console.print(f"{len(cases)} case{'s' if len(cases) != 1 else ''}", markup=False)
+
+
+def placement_lines(scenario: Scenario) -> str:
+    """Which users and which eavesdropper the cases use (those of the file: there are no defaults)."""
+    users = ", ".join(_format_value(u.position_m) for u in scenario.users)
+    lines = [f"users in force: {len(scenario.users)} at {users} m (ground x, y)"]
+    counts = dict(scenario.sweep).get("users.count")
+    if counts:
+        lines.append("users.count sweeps the first " + ", ".join(str(c) for c in counts) + " of them")
+    lines.append(f"eavesdropper at {_format_value(scenario.eavesdropper.position_m)} m")
+    return "\n".join(lines)
 
 
 # `run` and `show` live in cli_run (sweep, store, summary); registered here.

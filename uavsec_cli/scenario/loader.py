@@ -143,6 +143,7 @@ def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Sc
         scenario = dataclasses.replace(base, sweep=_parse_sweep(data.get("sweep", {}), base))
         for point in _sweep_points(scenario):
             _check_point(_apply_point(scenario, point), point)
+        _require_placed(data)  # after the other checks: a fragment's own error comes first
     return scenario
 
 
@@ -467,8 +468,8 @@ def _no_repeats(values: list, where: str) -> tuple:
 
 
 def _parse_users(raw: object) -> tuple[User, ...]:
-    """``[[users]]`` tables; no ``users`` key at all means the defaults."""
-    if raw is None:
+    """``[[users]]`` tables, at least one (none at all: see :func:`_require_placed`)."""
+    if raw is None:  # an error, raised by _require_placed once the rest is checked
         return DEFAULT_USERS
     if not isinstance(raw, list) or not all(isinstance(u, dict) for u in raw):
         raise _error("users", f"must be an array of tables ([[users]]), got {_show(raw, kind=True)}")
@@ -484,6 +485,24 @@ def _parse_users(raw: object) -> tuple[User, ...]:
         _check_magnitude(prefix + "position_m", position)
         users.append(User(position))
     return tuple(users)
+
+
+def _require_placed(data: Mapping[str, object]) -> None:
+    """Users and an eavesdropper with a position must be given: no defaults are placed.
+
+    Default ones, placed for the default flight, would be kilometres from
+    another flight without a word; without an eavesdropper no secrecy rate
+    can be computed.
+    """
+    if data.get("users") is None:
+        raise _error("users", "missing: a scenario needs at least one [[users]] table "
+                              "with position_m = [x, y] (the ground users served)")
+    table = data.get("eavesdropper")
+    if table is None:
+        raise _error("eavesdropper", "missing: a scenario needs an [eavesdropper] table with "
+                                     "position_m = [x, y]; without one no secrecy rate can be computed")
+    if isinstance(table, dict) and "position_m" not in table:
+        raise _error("eavesdropper.position_m", "missing: the eavesdropper needs a ground position [x, y]")
 
 
 def _parse_sweep(raw: object, base: Scenario) -> tuple[tuple[str, tuple], ...]:
