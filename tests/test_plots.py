@@ -176,6 +176,24 @@ def test_failed_cases_are_left_out(tmp_path):
     assert_not_blank(tmp_path / "f" / "fig5.png")
 
 
+def test_an_incomplete_folder_is_drawn_with_a_warning_and_n_of_m_in_the_footer(tmp_path):
+    from uavsec_cli.plots import figures
+
+    root = doubles.build_fig6(tmp_path / "results")
+    cases = expand_cases(load_scenario(root / "scenario.toml"))
+    for case in cases[3:]:  # as while the run is still going
+        store.remove_case(root, case.case_id)
+    result = invoke(root, "--figure", "fig6", "--out", tmp_path / "f")
+    assert result.exit_code == 0, result.output
+    assert_not_blank(tmp_path / "f" / "fig6.png")
+    assert result.stderr == (f"warning: fig6: {root} holds 3 of {len(cases)} cases (the run is "
+                             "incomplete or still going); drawing those\n")
+    loaded = plot_data.load_results(root)
+    assert f"incomplete: 3 of {len(cases)} cases stored" in figures._footer_text(loaded)
+    complete = plot_data.load_results(doubles.build_fig6(tmp_path / "whole"))
+    assert complete.n_missing == 0 and "incomplete" not in figures._footer_text(complete)
+
+
 def test_nothing_drawable_exits_2(tmp_path):
     parent = tmp_path / "results"
     sc = Scenario(name="fig2", figure="fig2")

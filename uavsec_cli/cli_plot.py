@@ -121,6 +121,10 @@ def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
     if results.drawable.empty:
         what = "no complete case" if results.cases.empty else "no case that flew (all failed)"
         return f"{fig_id}: {root}: {what}; nothing to draw"
+    if results.n_missing:  # said at once, on stderr: the figure may change when the run completes
+        m = results.n_expected
+        typer.echo(f"warning: {fig_id}: {root} holds {m - results.n_missing} of {m} cases (the run "
+                   "is incomplete or still going); drawing those", err=True)
     try:
         fig = figures.draw(fig_id, results)
         out.mkdir(parents=True, exist_ok=True)

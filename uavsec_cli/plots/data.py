@@ -200,6 +200,17 @@ class ResultSet:
     def _case_scenarios(self) -> dict[str, Scenario]:
         return {case.case_id: case.scenario for case in expand_cases(self.scenario)}
 
+    @property
+    def n_expected(self) -> int:
+        """How many cases the stored scenario has (stored or not)."""
+        return len(self._case_scenarios)
+
+    @property
+    def n_missing(self) -> int:
+        """How many of the scenario's cases are not stored (the run is incomplete or still going)."""
+        stored = set(self.cases["case_id"]) if len(self.cases) else set()
+        return len(set(self._case_scenarios) - stored)
+
     def case_scenario(self, case_id: str) -> Scenario:
         """The scenario one case ran (its sweep point applied); the base one if unknown."""
         return self._case_scenarios.get(case_id, self.scenario)

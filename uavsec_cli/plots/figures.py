@@ -131,6 +131,9 @@ def _footer_text(results: ResultSet, extra: str = "") -> str:
     """Where the data came from, and what is not drawn."""
     n = len(results.drawable)
     parts = [f"results: {results.root}", f"{n} case{'s' if n != 1 else ''} drawn"]
+    if results.n_missing:
+        m = results.n_expected
+        parts.append(f"incomplete: {m - results.n_missing} of {m} cases stored")
     if results.n_not_drawn:
         parts.append(f"{results.n_not_drawn} failed or empty case(s) not drawn")
     if extra:
