@@ -1,7 +1,10 @@
-"""uavsec benchmark: time per MPC step, solver share, rebuild baseline, scaling, throughput.
+"""uavsec benchmark: time per MPC step, solver share, rebuild baseline, scaling, throughput, memory.
 
 Run with ``make bench`` (or ``.venv/bin/python bench/run.py``); ``--quick`` runs a
-smaller grid. Prints each table and writes them to ``bench/results.md``.
+smaller grid. Prints each table and writes them to ``bench/results.md``;
+``--sections bcd memory fixedcost`` runs only those and replaces them there,
+``--before REV`` adds that git revision's numbers to the memory and fixed-cost
+sections (e.g. the commit before a change).
 
 What is measured (SPEC §13): ``step_wall_s`` is the wall time of a whole MPC
 step (warm start, tau rounds of P4/P5.2/P6.1 with parameter updates, exact-model
@@ -20,6 +23,7 @@ import sys
 import tempfile
 import time
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -268,24 +272,318 @@ def unseen(out: list[str], quick: bool) -> None:
                f"max {same_ratios.max():.3f}; {int((same_ratios < 0.99).sum())} below 0.99.\n")
 
 
+# --------------------------------------------------------------------------- fresh processes
+#
+# Memory and fixed cost are measured in fresh processes: a peak resident size
+# is a process's, and a run's fixed cost starts with the interpreter. With
+# --before REV the same measurement runs on that revision's code as well
+# (exported with `git archive`, put first on PYTHONPATH), interleaved with the
+# current code's, so that both see the same machine load.
+
+PROBE = r"""
+import json, sys, time, tomllib, warnings
+warnings.simplefilter("ignore")
+from uavsec_cli.scenario import expand_cases, parse_scenario
+from uavsec_cli.control.case_runner import run_case
+case = [c for c in expand_cases(parse_scenario(tomllib.loads(sys.argv[1]))) if c.method == sys.argv[2]][0]
+t0 = time.perf_counter()
+r = run_case(case)
+wall = time.perf_counter() - t0
+peak = [int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM")][0] / 1024
+rounds = max((i["iteration"] for i in r.iterations), default=0)
+phi = [i["penalized_objective"] for i in r.iterations if i["slot"] == 0]
+print(json.dumps(dict(wall=wall, peak=peak, status=r.case["status"], n=r.case["n_slots"],
+                      final=r.case["final_distance_m"], secrecy=r.case["mean_secrecy_bps_hz"],
+                      rounds=rounds, phi=phi[-1] if phi else None, memory_error="MemoryError" in r.log)))
+"""
+IMPORTS = r"""
+import sys, time
+t0 = time.perf_counter()
+for name in sys.argv[1:]:
+    __import__(name)
+print(time.perf_counter() - t0)
+"""
+_CODE: dict[str, Path] = {}
+
+
+def code_of(rev: str | None) -> Path:
+    """A folder holding the uavsec_cli of git revision ``rev`` (None: this checkout)."""
+    if rev is None:
+        return HERE.parent
+    if rev not in _CODE:
+        folder = Path(tempfile.mkdtemp(prefix=f"uavsec-{rev}-"))
+        archive = subprocess.run(["git", "-C", str(HERE.parent), "archive", rev, "uavsec_cli"],
+                                 check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+        _CODE[rev] = folder
+    return _CODE[rev]
+
+
+def _env(rev: str | None) -> dict:
+    import os
+
+    return {**os.environ, "PYTHONPATH": str(code_of(rev))}
+
+
+def _cap(gb: float | None):
+    """A preexec_fn limiting the child's address space to ``gb`` (None: no limit)."""
+    if gb is None:
+        return None
+
+    def limit():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (int(gb * 2**30), resource.RLIM_INFINITY))
+    return limit
+
+
+def probe_case(sc: Scenario, method: str, rev: str | None = None, cap_gb: float | None = None) -> dict:
+    """One case in a fresh process on revision ``rev``'s code: wall, peak resident memory, outcome."""
+    import json
+
+    done = subprocess.run([sys.executable, "-c", PROBE, scenario_to_toml(sc), method], env=_env(rev),
+                          capture_output=True, text=True, preexec_fn=_cap(cap_gb))
+    if done.returncode != 0:
+        return dict(error=(done.stderr.strip().splitlines() or ["?"])[-1], returncode=done.returncode)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def import_time(modules: Sequence[str], rev: str | None = None) -> float:
+    """Seconds to import ``modules`` in a fresh interpreter (startup itself excluded)."""
+    done = subprocess.run([sys.executable, "-c", IMPORTS, *modules], env=_env(rev),
+                          capture_output=True, text=True, check=True)
+    return float(done.stdout.strip())
+
+
+def run_time(path: Path, workers: int, rev: str | None = None) -> float:
+    """Wall time of `python -m uavsec_cli run` on a scenario file, interpreter start included."""
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out", out,
+                        "--workers", str(workers)], env=_env(rev), check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+
+def load_note() -> str:
+    import os
+
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.1f} (1 min) / {five:.1f} (5 min) on {os.cpu_count()} cores"
+
+
+def bcd_scenario(slots: int, K: int = 4, N: int = 4) -> Scenario:
+    """The reference geometry with BCD over ``slots`` slots."""
+    sc = scenario(users=K, antennas=N, slots=80, name="bench-bcd")
+    return dataclasses.replace(sc, methods=("bcd",), bcd=dataclasses.replace(sc.bcd, slots=slots))
+
+
+def _mb(r: dict) -> str:
+    if "error" in r:
+        return f"died ({r['error'][:40]})"
+    return f"{r['peak']:.0f}" + (" (MemoryError)" if r.get("memory_error") else "")
+
+
+def _wall(r: dict) -> str:
+    return "—" if "error" in r else f"{r['wall']:.1f}"
+
+
+def bcd_scaling(out: list[str], before: str | None, quick: bool) -> None:
+    """BCD's peak memory and time per case against bcd.slots, at K = 4, N = 4."""
+    rows = []
+    for slots in ((10, 20) if quick else (10, 20, 40, 80)):
+        old = None
+        if before is not None and slots <= 40:  # the old joint form needed 15 GB at 40 slots
+            old = probe_case(bcd_scenario(slots), "bcd", before, cap_gb=None if slots <= 20 else 6.0)
+        new = probe_case(bcd_scenario(slots), "bcd")
+        row = [slots]
+        if before is not None:
+            row += ["—" if old is None else _mb(old), "—" if old is None else _wall(old)]
+        row += [_mb(new), _wall(new), new.get("rounds", "—"), new.get("n", "—"),
+                f"{new['final']:.1f}" if "final" in new else "—",
+                f"{new['phi']:.4f}" if new.get("phi") is not None else "—"]
+        if before is not None:
+            row.append(f"{old['phi']:.4f}" if old and old.get("phi") is not None else "—")
+        rows.append(row)
+        print(f"  bcd.slots={slots}: {row}", file=sys.stderr)
+    header = ["bcd.slots"]
+    if before is not None:
+        header += [f"peak [MB] at {before}", f"wall [s] at {before}"]
+    header += ["peak [MB]", "wall [s]", "rounds", "planned slots", "final dist [m]", "Phi"]
+    if before is not None:
+        header.append(f"Phi at {before}")
+    out.append(table("BCD scaling in bcd.slots (K = 4, N = 4, SDP method; one case per fresh "
+                     "process; peak = VmHWM)", header, rows))
+    out.append("Before: P4, P5.2 and P6.1 compiled jointly over all slots; cvxpy's cone "
+               "restructuring grew cubically with the slots (at 40 slots the revision before "
+               "was run under a 6 GB address-space cap). Now: the one-pass restructuring "
+               "(uavsec_cli/subproblems/compile_fix.py), and P5.2/P6.1 solved 6 slots at a time "
+               "with one compiled problem. Phi is the last round's penalized objective of the "
+               f"plan (a nonconvex alternation: equal to solver tolerance over the first rounds, "
+               f"it may drift by a fraction of a percent over 20+ rounds). Times: {load_note()}.\n")
+
+
+def memory_per_method(out: list[str]) -> None:
+    """Peak resident memory of one case of each method, each in a fresh process."""
+    rows = []
+    for method in ("online_mpc", "offline_mpc", "bcd"):
+        sc = dataclasses.replace(scenario(slots=10, name="bench-mem"), methods=(method,))
+        sc = dataclasses.replace(sc, bcd=dataclasses.replace(sc.bcd, slots=40))
+        r = probe_case(sc, method)
+        rows.append([method, _mb(r), _wall(r), r.get("n", "—")])
+        print(f"  {method}: {rows[-1]}", file=sys.stderr)
+    out.append(table("Peak memory per method (K = 4, N = 4, N_p = 5, tau = 3, SDP; MPC flights "
+                     "capped at 10 slots, BCD over 40 slots; one case per fresh process)",
+                     ["method", "peak [MB]", "wall [s]", "slots"], rows))
+    out.append(f"Peak = VmHWM of the process, the interpreter and imports included. {load_note()}.\n")
+
+
+EMPTY_TOML = """name = "bench-empty"
+methods = ["online_mpc"]
+seeds = [0, 1, 2, 3]
+[uav]
+start_m = [1000.0, 0.0, 600.0]
+goal_m = [1000.0, 0.0, 600.0]
+[[users]]
+position_m = [400.0, 200.0]
+[[users]]
+position_m = [1100.0, -200.0]
+[eavesdropper]
+position_m = [750.0, 150.0]
+"""
+SHORT_TOML = """name = "bench-short"
+methods = ["online_mpc", "offline_mpc"]
+seeds = [0, 1]
+[uav]
+start_m = [0.0, 0.0, 600.0]
+goal_m = [1500.0, 0.0, 600.0]
+[limits]
+v_max_mps = 25.0
+[[users]]
+position_m = [400.0, 200.0]
+[[users]]
+position_m = [1100.0, -200.0]
+[eavesdropper]
+position_m = [750.0, 150.0]
+[mpc]
+horizon = 3
+inner_iterations = 2
+max_slots = 30
+[disturbance]
+model = "gaussian"
+std_m = 3.0
+"""
+
+
+def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
+    """A run's fixed cost: imports, compilation, and whole `uavsec run`s of empty and short sweeps."""
+    revs = [before, None] if before is not None else [None]
+    name = {before: f"at {before}", None: "now"}
+    parts = {
+        "parent (uavsec_cli.cli, uavsec_cli.runner)": ["uavsec_cli.cli", "uavsec_cli.runner"],
+        "controller (uavsec_cli.control.case_runner)": ["uavsec_cli.control.case_runner"],
+    }
+    rows = []
+    for label, modules in parts.items():
+        times = {rev: min(import_time(modules, rev) for _ in range(repeats)) for rev in revs}
+        rows.append([f"import {label}", *(f"{times[rev]:.2f}" for rev in revs)])
+    rows.append(["compile P4 + P5.2 + P6.1 (K = 2, N = 4, N_p = 3): first solve minus re-solve",
+                 *(f"{compile_cost(rev):.2f}" for rev in revs)])
+    runs = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        files = {"4 empty cases (start = goal)": Path(tmp) / "empty.toml",
+                 "4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)": Path(tmp) / "short.toml"}
+        files["4 empty cases (start = goal)"].write_text(EMPTY_TOML)
+        files["4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)"].write_text(SHORT_TOML)
+        for label, path in files.items():
+            for workers in (1, 2):
+                for rev in revs:  # interleaved: both revisions under the same load
+                    runs[label, workers, rev] = min(run_time(path, workers, rev) for _ in range(repeats))
+                rows.append([f"`uavsec run`, {label}, --workers {workers}",
+                             *(f"{runs[label, workers, rev]:.2f}" for rev in revs)])
+            rows.append([f"speed-up 2 workers / 1, {label}",
+                         *(f"{runs[label, 1, rev] / runs[label, 2, rev]:.2f}x" for rev in revs)])
+    out.append(table(f"Fixed cost of a run [s] (min of {repeats}; fresh processes)",
+                     ["what", *(name[rev] for rev in revs)], rows))
+    out.append(f"Measured on a shared machine, {load_note()}: the two revisions were run "
+               "interleaved, so their ratio is the comparison; absolute times are the load's.\n")
+
+
+COMPILE = r"""
+import sys, time, tomllib, warnings
+warnings.simplefilter("ignore")
+from uavsec_cli.scenario import expand_cases, parse_scenario
+from uavsec_cli.control.case_data import case_data
+from uavsec_cli.control.alternating import alternate, subproblems_for
+from uavsec_cli.control.initial import initial_iterate
+case = expand_cases(parse_scenario(tomllib.loads(sys.argv[1])))[0]
+data = case_data(case.scenario)
+problems = subproblems_for(data, data.horizon_slots, True, "sdp")
+it = initial_iterate(data.start, data)
+t0 = time.perf_counter(); alternate(it, data, problems, data.v_initial, 1); t1 = time.perf_counter()
+alternate(it, data, problems, data.v_initial, 1); t2 = time.perf_counter()
+print((t1 - t0) - (t2 - t1))
+"""
+
+
+def compile_cost(rev: str | None) -> float:
+    done = subprocess.run([sys.executable, "-c", COMPILE, SHORT_TOML], env=_env(rev),
+                          capture_output=True, text=True, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+# --------------------------------------------------------------------------- results.md
+
+
+def merge_sections(path: Path, blocks: dict[str, str]) -> str:
+    """``path``'s text with each named block replaced (between its markers) or appended."""
+    text = path.read_text() if path.is_file() else "# uavsec benchmark\n"
+    for name, block in blocks.items():
+        start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
+        marked = f"{start}\n{block.rstrip()}\n{end}"
+        if start in text and end in text:
+            text = text[:text.index(start)] + marked + text[text.index(end) + len(end):]
+        else:
+            text = text.rstrip() + "\n\n" + marked + "\n"
+    return text
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller scaling grid")
     parser.add_argument("--out", type=Path, default=HERE / "results.md")
+    parser.add_argument("--sections", nargs="+", metavar="NAME",
+                        help="run only these sections and replace (or add) them in --out")
+    parser.add_argument("--before", metavar="REV",
+                        help="also measure memory and fixed cost on this git revision's code")
     args = parser.parse_args()
-    out = [f"# uavsec benchmark\n\nMachine: {platform.processor() or platform.machine()}, "
-           f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
-           "Per-step statistics exclude slot 0 (compilation).\n"]
-    sections = [("reference", lambda: reference(out)), ("scaling", lambda: scaling(out, args.quick)),
-                ("throughput", lambda: throughput(out)), ("methods", lambda: methods(out, args.quick)),
-                ("unseen", lambda: unseen(out, args.quick))]
-    for name, run in sections:
+    head = [f"# uavsec benchmark\n\nMachine: {platform.processor() or platform.machine()}, "
+            f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
+            "Per-step statistics exclude slot 0 (compilation).\n"]
+    sections = {
+        "reference": lambda out: reference(out), "scaling": lambda out: scaling(out, args.quick),
+        "throughput": lambda out: throughput(out), "methods": lambda out: methods(out, args.quick),
+        "unseen": lambda out: unseen(out, args.quick),
+        "bcd": lambda out: bcd_scaling(out, args.before, args.quick),
+        "memory": lambda out: memory_per_method(out),
+        "fixedcost": lambda out: fixed_cost(out, args.before),
+    }
+    chosen = args.sections or list(sections)
+    unknown = [n for n in chosen if n not in sections]
+    if unknown:
+        parser.error(f"unknown sections {unknown}; choose from {list(sections)}")
+    blocks = {}
+    for name in chosen:
         print(f"[bench] {name} ...", file=sys.stderr)
-        t0, first = time.perf_counter(), len(out)
-        run()
-        print("\n".join(out[first:]), flush=True)
+        t0, out = time.perf_counter(), []
+        sections[name](out)
+        blocks[name] = "\n".join(out)
+        print(blocks[name], flush=True)
         print(f"[bench] {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    args.out.write_text("\n".join(out))
+    if args.sections:
+        args.out.write_text(merge_sections(args.out, blocks))
+    else:
+        args.out.write_text("\n".join(head + [f"<!-- bench:{n} -->\n{b}\n<!-- /bench:{n} -->"
+                                                for n, b in blocks.items()]))
     print(f"wrote {args.out}")
 
 

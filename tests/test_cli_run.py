@@ -19,6 +19,12 @@ name = "small"
 methods = ["online_mpc"]
 seeds = [0, 1]
 
+[[users]]
+position_m = [600.0, 300.0]
+
+[eavesdropper]
+position_m = [1500.0, 250.0]
+
 [sweep]
 "mpc.horizon" = [1, 3]
 """

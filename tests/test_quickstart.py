@@ -115,7 +115,8 @@ def test_timing_columns_are_honest(run):
 def test_start_equal_to_goal_is_valid_and_flies_no_slot(tmp_path):
     """Degenerate but valid geometry: the UAV is already at q_B, so no slot is flown."""
     path = tmp_path / "same.toml"
-    path.write_text('name = "same"\n[uav]\nstart_m = [0.0, 0.0, 700.0]\ngoal_m = [0.0, 0.0, 700.0]\n')
+    path.write_text('name = "same"\n[uav]\nstart_m = [0.0, 0.0, 700.0]\ngoal_m = [0.0, 0.0, 700.0]\n'
+                    '[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n')
     result = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "r"), "--workers", "1"])
     assert result.exit_code == 0, result.output
     cases = read_table(tmp_path / "r" / "same", "cases")
