@@ -251,7 +251,8 @@ def test_stack_holds_short_trajectories_at_their_end():
 def test_load_results_and_case_trajectories(results):
     loaded = plot_data.load_results(results / "fig4")
     assert loaded.figure == "fig4" and loaded.swept_keys == ["disturbance.forecast"]
-    assert len(loaded.cases) == 12 and set(loaded.cases["method"]) == {"bcd", "offline_mpc", "online_mpc"}
+    # offline_mpc per forecast and seed; bcd and online_mpc once per seed (they ignore the forecast)
+    assert len(loaded.cases) == 2 * 2 + 2 + 2 and set(loaded.cases["method"]) == {"bcd", "offline_mpc", "online_mpc"}
     for case_id in loaded.cases["case_id"]:
         tr = loaded.trajectory(case_id)
         final = loaded.cases.set_index("case_id").loc[case_id, "final_distance_m"]
