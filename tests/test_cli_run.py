@@ -155,3 +155,18 @@ def test_show_rejects_a_non_results_folder(tmp_path, make):
     result = invoke("show", target)
     assert result.exit_code == 2
     assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan"])
+def test_max_memory_must_be_a_positive_number_of_gb(tmp_path, scenario_file, use_case_fn, value):
+    result = invoke("run", scenario_file, "--out", tmp_path / "r", "--max-memory", value)
+    assert result.exit_code == 2 and "--max-memory: must be a positive number of GB" in result.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_default_memory_limit_shares_the_machine_between_the_workers():
+    total = cli_run.machine_memory_gb()
+    assert total is not None and total > 0
+    one, two = cli_run.default_max_memory_gb(1), cli_run.default_max_memory_gb(2)
+    assert one == pytest.approx(max(0.5, total - cli_run.MEMORY_MARGIN_GB))
+    assert two == pytest.approx(max(0.5, (total - cli_run.MEMORY_MARGIN_GB) / 2))

@@ -65,3 +65,18 @@ def test_many_cone_constraints_compile_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert peak < 150, f"compiling allocated up to {peak:.0f} MB"
+
+
+def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
+    """uavsec_cli._quick_cvxpy: scipy.stats stays out of cvxpy's import, and is whole afterwards."""
+    import subprocess
+    import sys
+
+    code = ("import sys, uavsec_cli, cvxpy\n"
+            "assert 'scipy.stats' not in sys.modules, 'scipy.stats was imported with cvxpy'\n"
+            "entropy = sys.modules['cvxpy.atoms.quantum_rel_entr'].entropy\n"
+            "assert abs(entropy([0.5, 0.5]) - 0.6931471805599453) < 1e-12\n"
+            "import scipy.stats\n"
+            "assert scipy.stats.norm.cdf(0.0) == 0.5 and hasattr(scipy.stats, '__path__')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

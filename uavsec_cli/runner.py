@@ -7,7 +7,8 @@ writes files, one case at a time as results arrive, so stored data never
 depend on the worker count, the executor, the completion order or process ids
 (SPEC §10, §12).
 
-Executors: ``local`` (this process, or a pool of spawned processes) and
+Executors: ``local`` (this process, or worker processes from a fork server,
+:mod:`uavsec_cli.pool`, where a worker that dies fails only its case) and
 ``dask`` (an existing ``distributed`` cluster, given by its scheduler address;
 the optional extra ``uavsec[dask]``).
 """
