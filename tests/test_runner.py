@@ -353,3 +353,20 @@ def test_longest_cases_start_first_and_the_summary_keeps_the_scenario_order(tmp_
                      scenario_text=TEXT, cost=lambda c: c.seed)
     assert recorder.ids == [c.case_id for c in order]
     assert [r["case_id"] for r in rows] == [c.case_id for c in cases]
+
+
+def test_the_cost_estimate_ranks_long_cases_first():
+    import dataclasses
+
+    from uavsec_cli.control.estimate import case_cost, flight_slots
+    from uavsec_cli.scenario import expand_cases
+    from uavsec_cli.scenario.schema import Scenario
+
+    base = dataclasses.replace(Scenario(), methods=("online_mpc", "bcd"))
+    online, bcd = expand_cases(base)
+    assert flight_slots(base) == 11  # 3 km at 30 m/s in 10 s slots, plus the last one
+    at_goal = expand_cases(dataclasses.replace(base, uav=dataclasses.replace(
+        base.uav, goal_m=base.uav.start_m)))[0]
+    bigger = expand_cases(dataclasses.replace(base, uav=dataclasses.replace(base.uav, antennas=8)))[0]
+    assert case_cost(bcd) > case_cost(online) > case_cost(at_goal)
+    assert case_cost(bigger) > case_cost(online)
