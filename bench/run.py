@@ -325,6 +325,12 @@ def _env(rev: str | None) -> dict:
     return {**os.environ, "PYTHONPATH": str(code_of(rev))}
 
 
+def _where(rev: str | None) -> dict:
+    """Environment and working folder of a child on ``rev``'s code (`python -c` puts the
+    working folder first on sys.path, ahead of PYTHONPATH)."""
+    return dict(env=_env(rev), cwd=str(code_of(rev)))
+
+
 def _cap(gb: float | None):
     """A preexec_fn limiting the child's address space to ``gb`` (None: no limit)."""
     if gb is None:
@@ -341,7 +347,7 @@ def probe_case(sc: Scenario, method: str, rev: str | None = None, cap_gb: float 
     """One case in a fresh process on revision ``rev``'s code: wall, peak resident memory, outcome."""
     import json
 
-    done = subprocess.run([sys.executable, "-c", PROBE, scenario_to_toml(sc), method], env=_env(rev),
+    done = subprocess.run([sys.executable, "-c", PROBE, scenario_to_toml(sc), method], **_where(rev),
                           capture_output=True, text=True, preexec_fn=_cap(cap_gb))
     if done.returncode != 0:
         return dict(error=(done.stderr.strip().splitlines() or ["?"])[-1], returncode=done.returncode)
@@ -350,7 +356,7 @@ def probe_case(sc: Scenario, method: str, rev: str | None = None, cap_gb: float 
 
 def import_time(modules: Sequence[str], rev: str | None = None) -> float:
     """Seconds to import ``modules`` in a fresh interpreter (startup itself excluded)."""
-    done = subprocess.run([sys.executable, "-c", IMPORTS, *modules], env=_env(rev),
+    done = subprocess.run([sys.executable, "-c", IMPORTS, *modules], **_where(rev),
                           capture_output=True, text=True, check=True)
     return float(done.stdout.strip())
 
@@ -360,7 +366,7 @@ def run_time(path: Path, workers: int, rev: str | None = None) -> float:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out", out,
-                        "--workers", str(workers)], env=_env(rev), check=True, capture_output=True)
+                        "--workers", str(workers)], **_where(rev), check=True, capture_output=True)
         return time.perf_counter() - t0
 
 
@@ -526,7 +532,7 @@ print((t1 - t0) - (t2 - t1))
 
 
 def compile_cost(rev: str | None) -> float:
-    done = subprocess.run([sys.executable, "-c", COMPILE, SHORT_TOML], env=_env(rev),
+    done = subprocess.run([sys.executable, "-c", COMPILE, SHORT_TOML], **_where(rev),
                           capture_output=True, text=True, check=True)
     return float(done.stdout.strip().splitlines()[-1])
 
