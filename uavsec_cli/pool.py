@@ -248,7 +248,10 @@ class _Worker:
 
     def give(self, case) -> None:
         self.case, self.started, self.peak_mb = case, time.perf_counter(), None
-        self.conn.send(case)
+        try:
+            self.conn.send(case)
+        except (BrokenPipeError, OSError):  # it died already: the next poll reports the case
+            pass
 
     def watch_memory(self) -> None:
         """Remember the running case's peak resident memory (the worker resets it per case)."""
