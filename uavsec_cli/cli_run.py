@@ -271,8 +271,8 @@ def run(
     max_memory: Annotated[float | None, typer.Option(
         "--max-memory", metavar="GB", show_default=False,
         help="Memory (address space) allowed per case; a case that needs more is stored as "
-             "failed (MemoryError). Default: the machine's memory less 1 GB, divided by "
-             "--workers (local executor only).")] = None,
+             "failed (MemoryError). If not given, each case may use the machine's memory less "
+             "1 GB, divided by --workers (local executor only).")] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
