@@ -20,6 +20,12 @@ name = "small"
 methods = ["online_mpc"]
 seeds = [0, 1]
 
+[[users]]
+position_m = [600.0, 300.0]
+
+[eavesdropper]
+position_m = [1500.0, 250.0]
+
 [sweep]
 "mpc.horizon" = [1, 3]
 """
@@ -185,3 +191,18 @@ def test_run_and_show_report_a_flight_that_did_not_arrive(tmp_path, scenario_fil
     assert f"{missed.min():.0f}" in summary_line(shown) and f"{missed.max():.0f}" in summary_line(shown)
     header = "".join(ran.stdout.splitlines()[:6])
     assert "arrived" in header
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan"])
+def test_max_memory_must_be_a_positive_number_of_gb(tmp_path, scenario_file, use_case_fn, value):
+    result = invoke("run", scenario_file, "--out", tmp_path / "r", "--max-memory", value)
+    assert result.exit_code == 2 and "--max-memory: must be a positive number of GB" in result.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_default_memory_limit_shares_the_machine_between_the_workers():
+    total = cli_run.machine_memory_gb()
+    assert total is not None and total > 0
+    one, two = cli_run.default_max_memory_gb(1), cli_run.default_max_memory_gb(2)
+    assert one == pytest.approx(max(0.5, total - cli_run.MEMORY_MARGIN_GB))
+    assert two == pytest.approx(max(0.5, (total - cli_run.MEMORY_MARGIN_GB) / 2))

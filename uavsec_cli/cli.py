@@ -23,6 +23,7 @@ from rich.text import Text
 
 from .errors import UavsecError
 from .scenario import Case, Scenario, expand_cases, load_scenario, scenario_to_toml
+from .scenario.schema import eavesdropper_regions
 
 EXIT_BAD_INPUT = 2  # bad input: one line on stderr, nothing written (README, "Commands")
 
@@ -127,6 +128,8 @@ def cases_table(cases: Sequence[Case], title: str | None = None) -> Table:
 
 
 def _format_value(value: object) -> str:
+    if value is None:  # a swept key the case's method does not read
+        return "-"
     if isinstance(value, tuple):
         return "[" + ", ".join(_format_value(v) for v in value) + "]"
     return repr(value) if isinstance(value, float) else str(value)
@@ -157,7 +160,21 @@ def validate(
     typer.echo(text, nl=False)
     console = stdout_console()
     console.print(cases_table(cases, title="cases"))
+    console.print(placement_lines(resolved), markup=False, soft_wrap=True)
     console.print(f"{len(cases)} case{'s' if len(cases) != 1 else ''}", markup=False)
+
+
+def placement_lines(scenario: Scenario) -> str:
+    """Which users and which eavesdropper the cases use (those of the file: there are no defaults)."""
+    users = ", ".join(_format_value(u.position_m) for u in scenario.users)
+    lines = [f"users in force: {len(scenario.users)} at {users} m (ground x, y)"]
+    counts = dict(scenario.sweep).get("users.count")
+    if counts:
+        lines.append("users.count sweeps the first " + ", ".join(str(c) for c in counts) + " of them")
+    for n, region in enumerate(eavesdropper_regions(scenario)):
+        radius = f", within {_format_value(region.error_radius_m)} m" if region.error_radius_m > 0 else ""
+        lines.append(f"eavesdropper {n + 1} at {_format_value(region.position_m)} m{radius}")
+    return "\n".join(lines)
 
 
 # `keys` lives in cli_keys (the key reference, generated from the schema).

@@ -139,6 +139,10 @@ def _load(root: Path, what: str):
     if results.drawable.empty:
         reason = "no complete case" if results.cases.empty else "no case that flew (all failed)"
         return f"{what}: {root}: {reason}; nothing to draw"
+    if results.n_missing:  # said at once, on stderr: the figure may change when the run completes
+        m = results.n_expected
+        typer.echo(f"warning: {what}: {root} holds {m - results.n_missing} of {m} cases (the run "
+                   "is incomplete or still going); drawing those", err=True)
     return results
 
 

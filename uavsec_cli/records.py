@@ -19,6 +19,7 @@ CASES_COLUMNS = (
     "robust_design", "n_eavesdroppers", "n_protected", "eve_true_x_m", "eve_true_y_m",
     "mean_secrecy_true_bps_hz", "mean_eve_rate_true_bps_hz", "mean_secrecy_worst_bps_hz",
     "mean_eve_rate_worst_bps_hz", "eve_outage_fraction", "max_eve_gap_bps_hz",
+    "peak_rss_mb",  # peak resident memory of the process that ran the case [MB]
 )
 SLOTS_COLUMNS = (
     "case_id", "slot", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",

@@ -33,8 +33,8 @@ from contextlib import contextmanager
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -48,6 +48,9 @@ from uavsec_cli.records import (
     USERS_COLUMNS,
     CaseResult,
 )
+
+if TYPE_CHECKING:  # pandas is imported by pyarrow's to_pandas when a table is read, not before
+    import pandas as pd
 
 F64 = pa.float64()
 I64 = pa.int64()
@@ -73,7 +76,7 @@ _CASES_TYPES = {
     "case_id": STR, "method": STR, "seed": I64, "status": STR, "n_slots": I64,
     "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
     "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
-    "wall_s": F64, "solver_s": F64, "method_solver": STR,
+    "wall_s": F64, "solver_s": F64, "method_solver": STR, "peak_rss_mb": F64,
     "robust_design": BOOL, "n_eavesdroppers": I64, "n_protected": I64,
     "eve_true_x_m": F64_LIST, "eve_true_y_m": F64_LIST,
     **{name: F64 for name in ("mean_secrecy_true_bps_hz", "mean_eve_rate_true_bps_hz", "mean_secrecy_worst_bps_hz",
@@ -191,12 +194,12 @@ def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str,
 
 
 def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float,
-                    method_solver: str | None = None) -> dict:
+                    method_solver: str | None = None, peak_rss_mb: float | None = None) -> dict:
     """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
     row = {name: math.nan for name in CASES_COLUMNS}
     row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
                n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan,
-               method_solver=method_solver, robust_design=None, n_eavesdroppers=None, n_protected=None,
+               method_solver=method_solver, peak_rss_mb=peak_rss_mb, robust_design=None, n_eavesdroppers=None, n_protected=None,
                eve_true_x_m=None, eve_true_y_m=None)
     row.update(swept)
     return row
@@ -361,7 +364,7 @@ def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
 # --------------------------------------------------------------------------- reading
 
 
-def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
+def read_table(results_dir: str | os.PathLike, table: str) -> "pd.DataFrame":
     """All case files of one table, concatenated and sorted by case, slot, user, iteration.
 
     Only complete cases are read. With no case, the result is empty but has

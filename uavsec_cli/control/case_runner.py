@@ -10,7 +10,7 @@ import numpy as np
 
 from ..records import CaseResult
 from ..scenario.schema import Case
-from .alternating import subproblems_for
+from .alternating import bcd_subproblems, subproblems_for
 from .case_data import case_data
 from .disturbance import forecast_disturbance, true_disturbance
 from .flight import fly_mpc, fly_open_loop, plan_bcd
@@ -30,16 +30,19 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     flown, final_q, log = [], data.start.copy(), ""
     try:
         reuse = case.scenario.solver.reuse
+
+        def problems():  # built when the first slot needs them (not at all if start == goal)
+            return subproblems_for(data, data.horizon_slots, reuse, solver)
+
         if case.method == "online_mpc":  # slots flown before an exception are kept
-            flown, final_q = fly_mpc(data, d, subproblems_for(data, data.horizon_slots, reuse, solver),
-                                     on_slot, flown=flown)
+            flown, final_q = fly_mpc(data, d, problems, on_slot, flown=flown)
         elif case.method == "offline_mpc":
             forecast = forecast_disturbance(case.scenario.disturbance, data.motion.slot_s, d)
-            plan, _ = fly_mpc(data, forecast, subproblems_for(data, data.horizon_slots, reuse, solver), on_slot)
+            plan, _ = fly_mpc(data, forecast, problems, on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         elif case.method == "bcd":
             slots = case.scenario.bcd.slots
-            plan = plan_bcd(data, subproblems_for(data, slots, reuse, solver), slots, on_slot=on_slot)
+            plan = plan_bcd(data, bcd_subproblems(data, slots, reuse, solver), slots, on_slot=on_slot)
             flown, final_q = fly_open_loop(plan, data, d)
         else:  # the loader rejects other names
             raise ValueError(f"unknown method {case.method!r}")
