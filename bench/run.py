@@ -512,7 +512,16 @@ def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
                      ["what", *(name[rev] for rev in revs)], rows))
     out.append(f"Measured on a shared machine, {load_note()}: the two revisions were run "
                "interleaved, so their ratio is the comparison; absolute times are the load's.\n")
+    out.append(FIXED_COST_NOTE)
 
+
+FIXED_COST_NOTE = (
+    "What changed (docs/decisions.md, \"A run's fixed cost\"): the parent imports neither pandas "
+    "(read lazily) nor the controller (the workers import the case function by name, from a fork "
+    "server started first thing); cvxpy comes without scipy.stats; workers only compute and the "
+    "parent makes the Arrow tables (pyarrow's first conversion imports pandas, done while the fork "
+    "server imports); a case at its goal builds no subproblem. A 2-worker speed-up needs a free "
+    "core: under the load above there was none, so the ratios say little about a quiet machine.\n")
 
 COMPILE = r"""
 import sys, time, tomllib, warnings
