@@ -28,6 +28,21 @@ name = "small"
 methods = ["online_mpc"]
 seeds = [0, 1]
 
+[[users]]
+position_m = [600.0, 300.0]
+
+[[users]]
+position_m = [1200.0, -300.0]
+
+[[users]]
+position_m = [1800.0, 300.0]
+
+[[users]]
+position_m = [2400.0, -300.0]
+
+[eavesdropper]
+position_m = [1500.0, 250.0]
+
 [mpc]
 horizon = 2
 

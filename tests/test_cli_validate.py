@@ -106,7 +106,7 @@ BAD_INPUTS = [
     ("name-unsafe", 'name = "../etc"', "name", "results/<name>/"),
     ("name-space", 'name = "my run"', "name", "letters, digits"),
     ("name-not-string", "name = 3", "name", "must be a string"),
-    ("figure", 'figure = "fig8"', "figure", '"fig2"'),
+    ("figure", 'figure = "fig1"', "figure", '"fig2"'),
     ("power-bound", '[mpc]\npower_bound = "cubic"', "mpc.power_bound", '"slack"'),
     ("p4-slack-scale", "[mpc]\np4_slack_scale = -0.1", "mpc.p4_slack_scale", ">= 0"),
     ("descent-power", '[uav]\ndescent_power = "free"', "uav.descent_power", '"clipped"'),
@@ -196,7 +196,7 @@ def test_validate_prints_resolved_toml_and_cases(tmp_path):
     assert "mpc.horizon" in result.stdout and "users.count" in result.stdout
     assert "users in force: 2 at [600.0, 300.0], [1200.0, -300.0] m" in result.stdout
     assert "users.count sweeps the first 1, 2 of them" in result.stdout
-    assert "eavesdropper at [900.0, 250.0] m" in result.stdout
+    assert "eavesdropper 1 at [900.0, 250.0] m" in result.stdout
     assert result.stdout.rstrip().endswith("12 cases")
     assert result.stderr == ""
 

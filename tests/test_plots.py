@@ -18,6 +18,7 @@ from uavsec_cli.plots import data as plot_data
 from uavsec_cli.plots import figures
 from uavsec_cli.records import CaseResult
 from uavsec_cli.scenario import Scenario, expand_cases, load_scenario, scenario_to_toml
+from uavsec_cli.scenario.schema import Disturbance
 
 cli = CliRunner()
 ALL = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
@@ -92,7 +93,7 @@ def test_missing_figures_are_listed_and_the_others_drawn(tmp_path):
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["fig2.png", "fig6.png"]
     lines = result.stderr.splitlines()
-    assert len(lines) == 5
+    assert len(lines) == 6
     for fig in ("fig3", "fig4", "fig5", "fig7", "fig8", "fig9"):
         assert any(line.startswith(f"{fig}: no results") and f"(run scenarios/{fig}.toml)" in line
                    for line in lines)
@@ -124,7 +125,7 @@ def test_bad_results_dir_exits_2(tmp_path, make):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--figure", "fig8"], "--figure"),
+    (["--figure", "fig1"], "--figure"),
     (["--format", "svg"], "--format"),
 ])
 def test_bad_options_exit_2(results, tmp_path, args, words):
@@ -320,6 +321,7 @@ def test_flights_that_did_not_arrive_are_marked(tmp_path):
     """Every trajectory figure draws the not-arrived marker (and its legend entry) for such flights."""
     parent = tmp_path / "results"
     sc = dataclasses.replace(Scenario(name="fig5", figure="fig5"), seeds=(0, 1),
+                             disturbance=Disturbance(model="gaussian"),
                              sweep=(("disturbance.std_m", (0.0, 5.0)),))
     # Flown open loop under a drift, the disturbed flights end far from the goal.
     doubles.write_store(parent, sc, lambda c: doubles.synthetic_case(
