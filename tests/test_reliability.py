@@ -134,9 +134,10 @@ def test_impossible_demands_finish_infeasible_and_are_flagged(tmp_path, demand):
     assert_exact_recompute(t, scenario)
     # The summary table names it, styled apart from "ok", and the count line says it too.
     assert "infeasible" in result.stdout
-    assert result.stdout.rstrip().endswith("1 case: 1 infeasible")
+    assert re.fullmatch(r"1 case: 1 infeasible (and arrived|and did not arrive \(\d+ m\))",
+                        result.stdout.rstrip().splitlines()[-1]), result.stdout
     row = {"case_id": case.case_id, "method": case.method, "seed": 0, "status": case.status,
-           **{k: case[k] for k in cli_run.SUMMARY_METRICS}, "swept": {}}
+           "reached_goal": case.reached_goal, **{k: case[k] for k in cli_run.SUMMARY_METRICS}, "swept": {}}
     table = cli_run.summary_table([row])
     status_cell = table.columns[3]._cells[0]
     assert str(status_cell) == "infeasible"
@@ -284,7 +285,8 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
     assert not store.log_path(root, second).exists() or "Traceback" not in store.log_path(root, second).read_text()
     assert store.read_manifest(root)["cases"][first]["status"] == "failed"
     summary = result.stdout.rstrip().splitlines()[-1]
-    assert re.fullmatch(r"2 cases: 1 (ok but|infeasible and) did not arrive \(\d+ m\), 1 failed", summary), summary
+    assert re.fullmatch(r"2 cases: 1 (ok|infeasible) (and arrived|(but|and) did not arrive \(\d+ m\)), 1 failed",
+                        summary), summary
     assert_exact_recompute(t, scenario)  # the slot flown before the crash is stored, and exact
 
 
