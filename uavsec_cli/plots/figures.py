@@ -61,7 +61,8 @@ FORECAST_COLOURS = {"none": "#f4a261", "mean": "#e76f51", "exact": "#9c4a00"}  #
 METHOD_ORDER = ("bcd", "offline_mpc", "online_mpc")
 METHOD_STYLES = {"online_mpc": ("-", 3.4), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
 FIG2_MAX_CURVES = 8
-MISSED = dict(marker="X", ms=11, mfc="crimson", mec="k", mew=0.8)  # end of a flight that did not arrive
+# The end of a flight that did not arrive: a filled black X, unlike the eavesdropper's thin red x.
+MISSED = dict(marker="X", ms=11, mfc="black", mec="white", mew=0.8)
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
                "P5": "after P5.2 (beamforming)", "P6": "after P6.1 (AN)"}
