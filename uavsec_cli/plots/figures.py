@@ -65,7 +65,8 @@ METHOD_STYLES = {"online_mpc": ("-", 6.5), "offline_mpc": ("--", 2.0), "bcd": ("
 METHOD_ALPHA = {"online_mpc": 0.4}
 COINCIDENT_M = 1.0  # two mean paths closer than this at every slot are reported as coincident [m]
 FIG2_MAX_CURVES = 8
-MISSED = dict(marker="X", ms=11, mfc="crimson", mec="k", mew=0.8)  # end of a flight that did not arrive
+# The end of a flight that did not arrive: a filled black X, unlike the eavesdropper's thin red x.
+MISSED = dict(marker="X", ms=11, mfc="black", mec="white", mew=0.8)
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 ROUND_END = "P6"  # the stage whose value is the round's (after P6.1)
 STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
