@@ -1,9 +1,13 @@
 """Reference flights for the radius-0 identity test (tests/test_eavesdroppers.py).
 
 ``python tests/identity_reference.py`` writes tests/data/identity_reference.json:
-every stored column (cases, slots, users, iterations) of a few small cases, flown
-with the code as it was BEFORE eavesdropper regions existed (main at 73a2f86 without
-the i17 merge, i.e. after the arrival changes; regenerate when a change is meant to alter flights).
+every stored column (cases, slots, users, iterations) of a few small cases.
+They were first made with the code as it was BEFORE eavesdropper regions existed
+(after the arrival changes), and the region code reproduced them bit for bit
+(commit 8ef325e). The merge that followed (BCD's P5/P6 solved in chunks, case ids
+without the keys a method ignores) changed BCD's plans and the ids by design, so
+the file was made again from that merge: from then on it guards radius-0 flights
+against unintended change. Regenerate it only with a change meant to alter flights.
 The test re-flies the same cases with the current code and requires every one
 of these values to be equal (floats compared exactly).
 """
