@@ -507,14 +507,19 @@ def _no_repeats(values: list, where: str) -> tuple:
     return tuple(values)
 
 
+def _check_array_of_tables(raw: object, key: str, what: str) -> None:
+    """``raw`` must be a non-empty ``[[key]]`` array of tables (one ``what`` each)."""
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        raise _error(key, f"must be an array of tables ([[{key}]]), got {_show(raw, kind=True)}")
+    if not raw:
+        raise _error(key, f"must list at least one {what}")
+
+
 def _parse_users(raw: object) -> tuple[User, ...]:
     """``[[users]]`` tables, at least one (none at all: see :func:`_require_placed`)."""
     if raw is None:  # an error, raised by _require_placed once the rest is checked
         return DEFAULT_USERS
-    if not isinstance(raw, list) or not all(isinstance(u, dict) for u in raw):
-        raise _error("users", f"must be an array of tables ([[users]]), got {_show(raw, kind=True)}")
-    if not raw:
-        raise _error("users", "must list at least one user")
+    _check_array_of_tables(raw, "users", "user")
     users = []
     for i, table in enumerate(raw):
         prefix = f"users[{i}]."
@@ -535,10 +540,7 @@ def _parse_eavesdroppers(raw: object) -> tuple[EavesdropperRegion, ...]:
     """
     if raw is None:
         return ()
-    if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
-        raise _error("eavesdroppers", f"must be an array of tables ([[eavesdroppers]]), got {_show(raw, kind=True)}")
-    if not raw:
-        raise _error("eavesdroppers", "must list at least one eavesdropper")
+    _check_array_of_tables(raw, "eavesdroppers", "eavesdropper")
     regions = []
     for i, table in enumerate(raw):
         prefix = f"eavesdroppers[{i}]."
