@@ -63,28 +63,49 @@ def arrival_scenarios(count: int, seed: int = GENERATOR_SEED) -> list[Scenario]:
         along = np.array([np.cos(heading), np.sin(heading)])
         across = np.array([-along[1], along[0]])
 
-        def near(lo, hi, lateral):
-            return tuple(float(c) for c in rng.uniform(lo, hi) * length * along
-                         + rng.uniform(-lateral, lateral) * across)
+        def near(lo, hi, lateral, length=length, along=along, across=across):
+            return tuple(
+                float(c)
+                for c in rng.uniform(lo, hi) * length * along
+                + rng.uniform(-lateral, lateral) * across
+            )
 
         users = tuple(User(near(0.1, 0.95, 350.0)) for _ in range(K))
         eve = Eavesdropper(near(0.2, 0.8, 250.0))
         kind = str(rng.choice(["none", "gaussian", "wind"]))
         wind = tuple(float(w) for w in rng.uniform(-1.5, 1.5, 2)) + (0.0,)
-        disturbance = {"none": Disturbance(), "gaussian": Disturbance(model="gaussian", std_m=4.0),
-                       "wind": Disturbance(model="wind", std_m=2.0, wind_mps=wind)}[kind]
+        disturbance = {
+            "none": Disturbance(),
+            "gaussian": Disturbance(model="gaussian", std_m=4.0),
+            "wind": Disturbance(model="wind", std_m=2.0, wind_mps=wind),
+        }[kind]
         goal = (float(length * along[0]), float(length * along[1]), z1)
-        out.append(dataclasses.replace(
-            base, name=f"arrival{i}", seeds=(i,), users=users, eavesdropper=eve, disturbance=disturbance,
-            uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, z0), goal_m=goal, antennas=N),
-            mpc=dataclasses.replace(base.mpc, horizon=horizon, inner_iterations=int(rng.integers(2, 4)),
-                                    goal_tolerance_m=float(rng.uniform(25, 30)), max_slots=MAX_SLOTS)))
+        out.append(
+            dataclasses.replace(
+                base,
+                name=f"arrival{i}",
+                seeds=(i,),
+                users=users,
+                eavesdropper=eve,
+                disturbance=disturbance,
+                uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, z0), goal_m=goal, antennas=N),
+                mpc=dataclasses.replace(
+                    base.mpc,
+                    horizon=horizon,
+                    inner_iterations=int(rng.integers(2, 4)),
+                    goal_tolerance_m=float(rng.uniform(25, 30)),
+                    max_slots=MAX_SLOTS,
+                ),
+            )
+        )
     return out
 
 
 def variant(sc: Scenario, method: str, mpc: dict) -> Scenario:
     """The scenario flown with one solver method and P4 settings."""
-    return dataclasses.replace(sc, solver=Solver(method=method), mpc=dataclasses.replace(sc.mpc, **mpc))
+    return dataclasses.replace(
+        sc, solver=Solver(method=method), mpc=dataclasses.replace(sc.mpc, **mpc)
+    )
 
 
 def violations(sc: Scenario, slots: list[dict]) -> list[str]:
@@ -98,7 +119,9 @@ def violations(sc: Scenario, slots: list[dict]) -> list[str]:
     checks = {
         "speed": np.linalg.norm(v[:, :2], axis=1) - lim.v_max_mps - SPEED_TOL,
         "climb": np.abs(v[:, 2]) - lim.u_max_mps - SPEED_TOL,
-        "acceleration": np.linalg.norm(v - before, axis=1) - lim.a_max_mps2 * lim.slot_s - SPEED_TOL,
+        "acceleration": np.linalg.norm(v - before, axis=1)
+        - lim.a_max_mps2 * lim.slot_s
+        - SPEED_TOL,
         "altitude": np.maximum(lim.z_min_m - z_next, z_next - lim.z_max_m) - ALTITUDE_TOL,
         "transmit power": p_tx - lim.p_tx_max_w - POWER_TOL,
         "total power": p_total - lim.p_max_w - POWER_TOL,
@@ -129,17 +152,25 @@ def fly(sc: Scenario) -> dict:
     c, slots = result.case, result.slots
     slot_s = sc.limits.slot_s
     return dict(
-        status=c["status"], arrived=bool(c["reached_goal"]), slots=c["n_slots"],
-        final_m=c["final_distance_m"], mean_secrecy=c["mean_secrecy_bps_hz"],
+        status=c["status"],
+        arrived=bool(c["reached_goal"]),
+        slots=c["n_slots"],
+        final_m=c["final_distance_m"],
+        mean_secrecy=c["mean_secrecy_bps_hz"],
         flight_kj=sum(s["p_fly_w"] for s in slots) * slot_s / 1e3,
         mission_secrecy=sum(s["secrecy_sum_bps_hz"] for s in slots) * slot_s,  # [bit/Hz]
-        violations=violations(sc, slots) if slots else [], phi_rises=phi_rises(result.iterations),
+        violations=violations(sc, slots) if slots else [],
+        phi_rises=phi_rises(result.iterations),
     )
 
 
 def _table(title: str, header: list[str], rows: list[list]) -> str:
-    lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
-             "|" + "|".join("---:" for _ in header) + "|"]
+    lines = [
+        f"### {title}",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join("---:" for _ in header) + "|",
+    ]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
@@ -157,15 +188,20 @@ def summary_rows(flights: dict[str, list[dict]]) -> list[list]:
     for label, fs in flights.items():
         arrived = [f for f in fs if f["arrived"]]
         short = [f["final_m"] for f in fs if not f["arrived"]]
-        rows.append([
-            label, f"{len(arrived)} / {len(fs)}", _span(f["slots"] for f in arrived),
-            f"{max(short):.0f}" if short else "—",
-            f"{np.mean([f['mean_secrecy'] for f in fs]):.2f}",
-            f"{np.mean([f['flight_kj'] for f in fs]):.1f}",
-            f"{np.mean([f['mission_secrecy'] for f in fs]):.0f}",
-            sum(f["status"] != "ok" for f in fs), sum(bool(f["violations"]) for f in fs),
-            sum(f["phi_rises"] for f in fs),
-        ])
+        rows.append(
+            [
+                label,
+                f"{len(arrived)} / {len(fs)}",
+                _span(f["slots"] for f in arrived),
+                f"{max(short):.0f}" if short else "—",
+                f"{np.mean([f['mean_secrecy'] for f in fs]):.2f}",
+                f"{np.mean([f['flight_kj'] for f in fs]):.1f}",
+                f"{np.mean([f['mission_secrecy'] for f in fs]):.0f}",
+                sum(f["status"] != "ok" for f in fs),
+                sum(bool(f["violations"]) for f in fs),
+                sum(f["phi_rises"] for f in fs),
+            ]
+        )
     return rows
 
 
@@ -175,9 +211,17 @@ def arrival(out: list[str], quick: bool = False) -> dict[str, list[dict]]:
     flights: dict[str, list[dict]] = {label: [] for label, _, _ in VARIANTS}
     detail = []
     for sc in scenarios:
-        row = [sc.name, len(sc.users), sc.uav.antennas, sc.mpc.horizon, sc.mpc.inner_iterations,
-               sc.disturbance.model, f"{np.linalg.norm(np.subtract(sc.uav.goal_m, sc.uav.start_m)[:2]):.0f}",
-               f"{sc.uav.goal_m[2] - sc.uav.start_m[2]:+.0f}", f"{sc.mpc.goal_tolerance_m:.1f}"]
+        row = [
+            sc.name,
+            len(sc.users),
+            sc.uav.antennas,
+            sc.mpc.horizon,
+            sc.mpc.inner_iterations,
+            sc.disturbance.model,
+            f"{np.linalg.norm(np.subtract(sc.uav.goal_m, sc.uav.start_m)[:2]):.0f}",
+            f"{sc.uav.goal_m[2] - sc.uav.start_m[2]:+.0f}",
+            f"{sc.mpc.goal_tolerance_m:.1f}",
+        ]
         for label, method, mpc in VARIANTS:
             f = fly(variant(sc, method, mpc))
             flights[label].append(f)
@@ -185,22 +229,59 @@ def arrival(out: list[str], quick: bool = False) -> dict[str, list[dict]]:
             for problem in f["violations"]:
                 print(f"  {sc.name} {label}: VIOLATED {problem}", file=sys.stderr)
         detail.append(row)
-        print(f"  {sc.name}: " + ", ".join(f"{lab} {flights[lab][-1]['slots']}"
-                                          f"{'' if flights[lab][-1]['arrived'] else ' (not arrived)'}"
-                                          for lab, _, _ in VARIANTS), file=sys.stderr, flush=True)
+        print(
+            f"  {sc.name}: "
+            + ", ".join(
+                f"{lab} {flights[lab][-1]['slots']}"
+                f"{'' if flights[lab][-1]['arrived'] else ' (not arrived)'}"
+                for lab, _, _ in VARIANTS
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
     n = len(scenarios)
-    out.append(_table(
-        f"{TITLE} ({n} scenarios, seed {GENERATOR_SEED}; at most {MAX_SLOTS} slots)",
-        ["method", "arrived", "slots to arrive, median (range)", "worst miss [m]", "mean secrecy [bps/Hz]",
-         "flight energy [kJ]", "mission secrecy [bit/Hz]", "cases not ok", "cases violating motion/power",
-         "P5/P6 steps raising Phi"], summary_rows(flights)))
-    out.append("Means over all scenarios, arrived or not (a flight that does not arrive flies all "
-               f"{MAX_SLOTS} slots, which inflates its energy and mission secrecy). Mission secrecy is "
-               "the sum-secrecy rate summed over the flown slots times t_c. Defaults: "
-               f"`p4_slack_scale = {MPC().p4_slack_scale:g}`, `power_bound = \"{MPC().power_bound}\"`.\n")
-    out.append(_table(f"{TITLE}: per scenario (slots to arrive, or the final distance)",
-                      ["scenario", "K", "N", "N_p", "tau", "disturbance", "D_h [m]", "climb [m]", "tol [m]",
-                       *[label for label, _, _ in VARIANTS]], detail))
+    out.append(
+        _table(
+            f"{TITLE} ({n} scenarios, seed {GENERATOR_SEED}; at most {MAX_SLOTS} slots)",
+            [
+                "method",
+                "arrived",
+                "slots to arrive, median (range)",
+                "worst miss [m]",
+                "mean secrecy [bps/Hz]",
+                "flight energy [kJ]",
+                "mission secrecy [bit/Hz]",
+                "cases not ok",
+                "cases violating motion/power",
+                "P5/P6 steps raising Phi",
+            ],
+            summary_rows(flights),
+        )
+    )
+    out.append(
+        "Means over all scenarios, arrived or not (a flight that does not arrive flies all "
+        f"{MAX_SLOTS} slots, which inflates its energy and mission secrecy). Mission secrecy is "
+        "the sum-secrecy rate summed over the flown slots times t_c. Defaults: "
+        f'`p4_slack_scale = {MPC().p4_slack_scale:g}`, `power_bound = "{MPC().power_bound}"`.\n'
+    )
+    out.append(
+        _table(
+            f"{TITLE}: per scenario (slots to arrive, or the final distance)",
+            [
+                "scenario",
+                "K",
+                "N",
+                "N_p",
+                "tau",
+                "disturbance",
+                "D_h [m]",
+                "climb [m]",
+                "tol [m]",
+                *[label for label, _, _ in VARIANTS],
+            ],
+            detail,
+        )
+    )
     return flights
 
 

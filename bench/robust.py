@@ -17,10 +17,19 @@ import numpy as np
 
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.scenario import expand_cases
-from uavsec_cli.scenario.schema import MPC, EavesdropperRegion, Robust, Scenario, Solver, User
+from uavsec_cli.scenario.schema import EavesdropperRegion, Robust, Scenario, Solver, User
 
-USERS = (User((600.0, 300.0)), User((1200.0, -300.0)), User((1800.0, 300.0)), User((2400.0, -300.0)))
-ESTIMATES = ((1500.0, 250.0), (900.0, -350.0), (2100.0, 400.0))  # the first is the default eavesdropper
+USERS = (
+    User((600.0, 300.0)),
+    User((1200.0, -300.0)),
+    User((1800.0, 300.0)),
+    User((2400.0, -300.0)),
+)
+ESTIMATES = (
+    (1500.0, 250.0),
+    (900.0, -350.0),
+    (2100.0, 400.0),
+)  # the first is the default eavesdropper
 RADIUS_M = 150.0
 SAMPLES = 17
 
@@ -29,11 +38,14 @@ def robust_scenario(eavesdroppers: int, design: str, slots: int) -> Scenario:
     """The reference case with ``eavesdroppers`` uncertain eavesdroppers and the given design."""
     base = Scenario()
     return dataclasses.replace(
-        base, name="bench-robust", users=USERS,
+        base,
+        name="bench-robust",
+        users=USERS,
         eavesdroppers=tuple(EavesdropperRegion(p, RADIUS_M) for p in ESTIMATES[:eavesdroppers]),
         robust=Robust(design=design, samples=SAMPLES),
         mpc=dataclasses.replace(base.mpc, horizon=5, inner_iterations=3, max_slots=slots),
-        solver=Solver(method="sdp"))
+        solver=Solver(method="sdp"),
+    )
 
 
 def _measure(sc: Scenario) -> dict:
@@ -41,11 +53,16 @@ def _measure(sc: Scenario) -> dict:
     if result.case["status"] == "failed":
         raise RuntimeError(result.log)
     s = result.slots
-    return dict(points=result.case["n_protected"], steps=len(s) - 1, first=s[0]["step_wall_s"],
-                wall=float(np.median([r["step_wall_s"] for r in s[1:]])),
-                solver=float(np.median([r["solver_s"] for r in s[1:]])),
-                outage=result.case["eve_outage_fraction"], worst=result.case["mean_secrecy_worst_bps_hz"],
-                feasible=float(np.mean([r["feasible"] for r in s])))
+    return dict(
+        points=result.case["n_protected"],
+        steps=len(s) - 1,
+        first=s[0]["step_wall_s"],
+        wall=float(np.median([r["step_wall_s"] for r in s[1:]])),
+        solver=float(np.median([r["solver_s"] for r in s[1:]])),
+        outage=result.case["eve_outage_fraction"],
+        worst=result.case["mean_secrecy_worst_bps_hz"],
+        feasible=float(np.mean([r["feasible"] for r in s])),
+    )
 
 
 def robust_eavesdroppers(out: list[str], quick: bool) -> None:
@@ -56,18 +73,47 @@ def robust_eavesdroppers(out: list[str], quick: bool) -> None:
         nominal = _measure(robust_scenario(count, "nominal", slots))
         robust = _measure(robust_scenario(count, "robust", slots))
         for name, m in (("nominal", nominal), ("robust", robust)):
-            rows.append([count, name, m["points"], m["steps"], f"{1000 * m['wall']:.0f}", f"{1000 * m['solver']:.0f}",
-                         f"{m['wall'] / nominal['wall']:.2f}", f"{m['solver'] / nominal['solver']:.2f}",
-                         f"{m['first']:.1f}", f"{100 * m['outage']:.0f}", f"{m['worst']:.2f}",
-                         f"{100 * m['feasible']:.0f}"])
-        summary.append(f"{count} eavesdropper{'s' if count > 1 else ''}: robust/nominal solver time per step "
-                       f"**{robust['solver'] / nominal['solver']:.1f}x** (wall {robust['wall'] / nominal['wall']:.1f}x)")
-    header = ["eavesdroppers", "design", "protected points", "steps", "median step wall [ms]",
-              "median solver [ms]", "wall / nominal", "solver / nominal", "slot 0 wall [s]",
-              "outage [% slots]", "worst-case secrecy [bps/Hz]", "feasible [% slots]"]
-    lines = [f"### Robust eavesdropper design: reference case, error radius {RADIUS_M:.0f} m, "
-             f"{SAMPLES} points a disc", "", "| " + " | ".join(header) + " |",
-             "|" + "|".join("---:" for _ in header) + "|"]
+            rows.append(
+                [
+                    count,
+                    name,
+                    m["points"],
+                    m["steps"],
+                    f"{1000 * m['wall']:.0f}",
+                    f"{1000 * m['solver']:.0f}",
+                    f"{m['wall'] / nominal['wall']:.2f}",
+                    f"{m['solver'] / nominal['solver']:.2f}",
+                    f"{m['first']:.1f}",
+                    f"{100 * m['outage']:.0f}",
+                    f"{m['worst']:.2f}",
+                    f"{100 * m['feasible']:.0f}",
+                ]
+            )
+        summary.append(
+            f"{count} eavesdropper{'s' if count > 1 else ''}: robust/nominal solver time per step "
+            f"**{robust['solver'] / nominal['solver']:.1f}x** (wall {robust['wall'] / nominal['wall']:.1f}x)"
+        )
+    header = [
+        "eavesdroppers",
+        "design",
+        "protected points",
+        "steps",
+        "median step wall [ms]",
+        "median solver [ms]",
+        "wall / nominal",
+        "solver / nominal",
+        "slot 0 wall [s]",
+        "outage [% slots]",
+        "worst-case secrecy [bps/Hz]",
+        "feasible [% slots]",
+    ]
+    lines = [
+        f"### Robust eavesdropper design: reference case, error radius {RADIUS_M:.0f} m, "
+        f"{SAMPLES} points a disc",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join("---:" for _ in header) + "|",
+    ]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     out.append("\n".join(lines) + "\n")
     out.append("; ".join(summary) + ".\n")

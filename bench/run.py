@@ -37,23 +37,41 @@ from uavsec_cli.control.flight import applied
 from uavsec_cli.control.initial import initial_iterate, shifted
 from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario import expand_cases, scenario_to_toml
-from uavsec_cli.scenario.schema import MPC, UAV, Disturbance, Eavesdropper, Limits, Scenario, Solver, User
+from uavsec_cli.scenario.schema import (
+    Disturbance,
+    Eavesdropper,
+    Scenario,
+    Solver,
+    User,
+)
 
 warnings.simplefilter("ignore")
 HERE = Path(__file__).resolve().parent
-SIX_USERS = (User((600.0, 300.0)), User((1200.0, -300.0)), User((1800.0, 300.0)),
-             User((2400.0, -300.0)), User((900.0, 450.0)), User((2100.0, -450.0)))
+SIX_USERS = (
+    User((600.0, 300.0)),
+    User((1200.0, -300.0)),
+    User((1800.0, 300.0)),
+    User((2400.0, -300.0)),
+    User((900.0, 450.0)),
+    User((2100.0, -450.0)),
+)
 
 
-def scenario(horizon=5, users=4, antennas=4, rounds=3, slots=6, reuse=True, method="sdp",
-             name="bench") -> Scenario:
+def scenario(
+    horizon=5, users=4, antennas=4, rounds=3, slots=6, reuse=True, method="sdp", name="bench"
+) -> Scenario:
     """The reference case (K = 4, N = 4, N_p = 5, tau = 3) or a variation of it."""
     base = Scenario()
     return dataclasses.replace(
-        base, name=name, users=SIX_USERS[:users],
+        base,
+        name=name,
+        users=SIX_USERS[:users],
         uav=dataclasses.replace(base.uav, antennas=antennas),
-        mpc=dataclasses.replace(base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=slots),
-        solver=Solver(reuse=reuse, method=method))
+        mpc=dataclasses.replace(
+            base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=slots
+        ),
+        solver=Solver(reuse=reuse, method=method),
+    )
 
 
 def measure(sc: Scenario) -> dict:
@@ -65,9 +83,12 @@ def measure(sc: Scenario) -> dict:
     wall = np.array([s["step_wall_s"] for s in slots[1:]])
     solver = np.array([s["solver_s"] for s in slots[1:]])
     return dict(
-        steps=len(wall), first_wall=slots[0]["step_wall_s"],
-        wall_med=float(np.median(wall)), wall_p95=float(np.percentile(wall, 95)),
-        solver_med=float(np.median(solver)), ratio=float(wall.sum() / solver.sum()),
+        steps=len(wall),
+        first_wall=slots[0]["step_wall_s"],
+        wall_med=float(np.median(wall)),
+        wall_p95=float(np.percentile(wall, 95)),
+        solver_med=float(np.median(solver)),
+        ratio=float(wall.sum() / solver.sum()),
         secrecy=float(np.mean([s["secrecy_sum_bps_hz"] for s in slots])),
         feasible=float(np.mean([s["feasible"] for s in slots])),
         slot_s=sc.limits.slot_s,
@@ -75,8 +96,12 @@ def measure(sc: Scenario) -> dict:
 
 
 def table(title: str, header: list[str], rows: list[list]) -> str:
-    lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
-             "|" + "|".join("---:" for _ in header) + "|"]
+    lines = [
+        f"### {title}",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join("---:" for _ in header) + "|",
+    ]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
@@ -89,20 +114,48 @@ def reference(out: list[str]) -> dict:
     comp = measure(scenario())
     rebuild = measure(scenario(reuse=False, slots=4))
     rows = [
-        ["compiled (DPP, re-solve)", comp["steps"], ms(comp["wall_med"]), ms(comp["wall_p95"]),
-         ms(comp["solver_med"]), f"{comp['ratio']:.2f}", f"{comp['wall_p95'] / comp['slot_s']:.4f}",
-         f"{comp['first_wall']:.2f}"],
-        ["rebuild every solve (CVX way)", rebuild["steps"], ms(rebuild["wall_med"]), ms(rebuild["wall_p95"]),
-         ms(rebuild["solver_med"]), f"{rebuild['ratio']:.2f}", f"{rebuild['wall_p95'] / rebuild['slot_s']:.4f}",
-         f"{rebuild['first_wall']:.2f}"],
+        [
+            "compiled (DPP, re-solve)",
+            comp["steps"],
+            ms(comp["wall_med"]),
+            ms(comp["wall_p95"]),
+            ms(comp["solver_med"]),
+            f"{comp['ratio']:.2f}",
+            f"{comp['wall_p95'] / comp['slot_s']:.4f}",
+            f"{comp['first_wall']:.2f}",
+        ],
+        [
+            "rebuild every solve (CVX way)",
+            rebuild["steps"],
+            ms(rebuild["wall_med"]),
+            ms(rebuild["wall_p95"]),
+            ms(rebuild["solver_med"]),
+            f"{rebuild['ratio']:.2f}",
+            f"{rebuild['wall_p95'] / rebuild['slot_s']:.4f}",
+            f"{rebuild['first_wall']:.2f}",
+        ],
     ]
-    out.append(table(
-        "Reference case: K = 4, N = 4, N_p = 5, tau = 3 (SDP method)",
-        ["mode", "steps", "median step wall [ms]", "p95 step wall [ms]", "median solver [ms]",
-         "wall / solver", "p95 / t_c", "slot 0 wall [s]"], rows))
-    out.append(f"Rebuild / compiled, median step wall: **{rebuild['wall_med'] / comp['wall_med']:.1f}x**. "
-               f"Real time: the p95 step takes {100 * comp['wall_p95'] / comp['slot_s']:.2f} % of the "
-               f"{comp['slot_s']:.0f} s slot.\n")
+    out.append(
+        table(
+            "Reference case: K = 4, N = 4, N_p = 5, tau = 3 (SDP method)",
+            [
+                "mode",
+                "steps",
+                "median step wall [ms]",
+                "p95 step wall [ms]",
+                "median solver [ms]",
+                "wall / solver",
+                "p95 / t_c",
+                "slot 0 wall [s]",
+            ],
+            rows,
+        )
+    )
+    out.append(
+        f"Rebuild / compiled, median step wall: **{rebuild['wall_med'] / comp['wall_med']:.1f}x**. "
+        f"Real time: the p95 step takes {100 * comp['wall_p95'] / comp['slot_s']:.2f} % of the "
+        f"{comp['slot_s']:.0f} s slot.\n"
+    )
     return comp
 
 
@@ -116,11 +169,33 @@ def scaling(out: list[str], quick: bool) -> None:
     grid += [(8, K, Np) for K in users if K <= 4 for Np in horizons if Np <= 8]
     for N, K, Np in grid:
         r = measure(scenario(horizon=Np, users=K, antennas=N, slots=3))
-        rows.append([Np, K, N, ms(r["wall_med"]), ms(r["wall_p95"]), ms(r["solver_med"]), f"{r['ratio']:.2f}"])
+        rows.append(
+            [
+                Np,
+                K,
+                N,
+                ms(r["wall_med"]),
+                ms(r["wall_p95"]),
+                ms(r["solver_med"]),
+                f"{r['ratio']:.2f}",
+            ]
+        )
         print(f"  N_p={Np} K={K} N={N}: {ms(r['wall_med'])} ms/step", file=sys.stderr)
-    out.append(table("Scaling grid (SDP method, tau = 3, 2 timed steps each; N = 8 without N_p = 12 and K = 6)",
-                     ["N_p", "K", "N", "median step wall [ms]", "p95 step wall [ms]",
-                      "median solver [ms]", "wall / solver"], rows))
+    out.append(
+        table(
+            "Scaling grid (SDP method, tau = 3, 2 timed steps each; N = 8 without N_p = 12 and K = 6)",
+            [
+                "N_p",
+                "K",
+                "N",
+                "median step wall [ms]",
+                "p95 step wall [ms]",
+                "median solver [ms]",
+                "wall / solver",
+            ],
+            rows,
+        )
+    )
     out.append(growth(rows))
 
 
@@ -129,8 +204,10 @@ def growth(rows) -> str:
     a = np.array([[r[0] + 1, r[1], r[2], float(r[3])] for r in rows])
     X = np.column_stack([np.ones(len(a)), np.log(a[:, 0]), np.log(a[:, 1]), np.log(a[:, 2])])
     coef, *_ = np.linalg.lstsq(X, np.log(a[:, 3]), rcond=None)
-    return ("Fitted growth of the median step wall: ~ (N_p + 1)^{:.2f} x K^{:.2f} x N^{:.2f} "
-            "(log-log least squares over the grid).\n".format(*coef[1:]))
+    return (
+        "Fitted growth of the median step wall: ~ (N_p + 1)^{:.2f} x K^{:.2f} x N^{:.2f} "
+        "(log-log least squares over the grid).\n".format(*coef[1:])
+    )
 
 
 def throughput(out: list[str]) -> None:
@@ -149,39 +226,105 @@ def throughput(out: list[str]) -> None:
             path.write_text(scenario_to_toml(sc))
             for workers in (1, 2):
                 t0 = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out",
-                                str(Path(tmp) / f"w{workers}"), "--workers", str(workers)],
-                               check=True, capture_output=True)
+                subprocess.run(
+                    [
+                        sys.executable,
+                        "-m",
+                        "uavsec_cli",
+                        "run",
+                        str(path),
+                        "--out",
+                        str(Path(tmp) / f"w{workers}"),
+                        "--workers",
+                        str(workers),
+                    ],
+                    check=True,
+                    capture_output=True,
+                )
                 times[workers] = time.perf_counter() - t0
-                rows.append([slots, workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"])
+                rows.append(
+                    [slots, workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"]
+                )
         speedups.append(f"{times[1] / times[2]:.2f}x with {slots}-slot flights")
-    out.append(table("Sweep throughput: `uavsec run`, 4 cases (K = 4, N = 4, N_p = 5, tau = 3, "
-                     "seeds 0-3, no disturbance), process start and compilation included",
-                     ["slots per flight", "workers", "cases", "wall [s]", "cases / min"], rows))
-    out.append(f"Speed-up with 2 workers: **{speedups[0]}**, {speedups[1]} (a run's fixed "
-               "cost, about 2 s of start-up, imports and compilation, weighs more on short flights).\n")
+    out.append(
+        table(
+            "Sweep throughput: `uavsec run`, 4 cases (K = 4, N = 4, N_p = 5, tau = 3, "
+            "seeds 0-3, no disturbance), process start and compilation included",
+            ["slots per flight", "workers", "cases", "wall [s]", "cases / min"],
+            rows,
+        )
+    )
+    out.append(
+        f"Speed-up with 2 workers: **{speedups[0]}**, {speedups[1]} (a run's fixed "
+        "cost, about 2 s of start-up, imports and compilation, weighs more on short flights).\n"
+    )
 
 
 def methods(out: list[str], quick: bool) -> None:
     """SDP (the paper) against the vector SCA, on the reference case and for N = 4, 8, 16."""
     rows = []
-    for N in ((4, 8) if quick else (4, 8, 16)):
+    for N in (4, 8) if quick else (4, 8, 16):
         v = measure(scenario(antennas=N, method="vector"))
         if N == 16:  # an SDP flight at N = 16 did not finish 3 slots in 8 minutes here
-            rows.append([N, "—", f"{v['secrecy']:.3f}", "—", "—", f"{v['feasible']:.2f}", "—",
-                         ms(v["solver_med"]), "—", "—", ms(v["wall_med"]), ms(v["wall_p95"])])
+            rows.append(
+                [
+                    N,
+                    "—",
+                    f"{v['secrecy']:.3f}",
+                    "—",
+                    "—",
+                    f"{v['feasible']:.2f}",
+                    "—",
+                    ms(v["solver_med"]),
+                    "—",
+                    "—",
+                    ms(v["wall_med"]),
+                    ms(v["wall_p95"]),
+                ]
+            )
             continue
         s = measure(scenario(antennas=N, method="sdp"))
-        rows.append([N, f"{s['secrecy']:.3f}", f"{v['secrecy']:.3f}", f"{v['secrecy'] / s['secrecy']:.3f}",
-                     f"{s['feasible']:.2f}", f"{v['feasible']:.2f}",
-                     ms(s["solver_med"]), ms(v["solver_med"]), f"{s['solver_med'] / v['solver_med']:.1f}",
-                     ms(s["wall_med"]), ms(v["wall_med"]), ms(v["wall_p95"])])
-        print(f"  N={N}: sdp {ms(s['solver_med'])} ms, vector {ms(v['solver_med'])} ms solver/step", file=sys.stderr)
-    out.append(table("SDP against vector SCA (K = 4, N_p = 5, tau = 3; N = 16: vector only, "
-                     "an SDP flight did not finish 3 slots in 8 minutes)",
-                     ["N", "secrecy sdp", "secrecy vector", "vector / sdp", "feasible sdp",
-                      "feasible vector", "solver sdp [ms]", "solver vector [ms]", "solver ratio",
-                      "wall sdp [ms]", "wall vector [ms]", "p95 wall vector [ms]"], rows))
+        rows.append(
+            [
+                N,
+                f"{s['secrecy']:.3f}",
+                f"{v['secrecy']:.3f}",
+                f"{v['secrecy'] / s['secrecy']:.3f}",
+                f"{s['feasible']:.2f}",
+                f"{v['feasible']:.2f}",
+                ms(s["solver_med"]),
+                ms(v["solver_med"]),
+                f"{s['solver_med'] / v['solver_med']:.1f}",
+                ms(s["wall_med"]),
+                ms(v["wall_med"]),
+                ms(v["wall_p95"]),
+            ]
+        )
+        print(
+            f"  N={N}: sdp {ms(s['solver_med'])} ms, vector {ms(v['solver_med'])} ms solver/step",
+            file=sys.stderr,
+        )
+    out.append(
+        table(
+            "SDP against vector SCA (K = 4, N_p = 5, tau = 3; N = 16: vector only, "
+            "an SDP flight did not finish 3 slots in 8 minutes)",
+            [
+                "N",
+                "secrecy sdp",
+                "secrecy vector",
+                "vector / sdp",
+                "feasible sdp",
+                "feasible vector",
+                "solver sdp [ms]",
+                "solver vector [ms]",
+                "solver ratio",
+                "wall sdp [ms]",
+                "wall vector [ms]",
+                "p95 wall vector [ms]",
+            ],
+            rows,
+        )
+    )
 
 
 def unseen_scenarios(count: int, seed: int = 7) -> list[Scenario]:
@@ -194,18 +337,35 @@ def unseen_scenarios(count: int, seed: int = 7) -> list[Scenario]:
         length, z = float(rng.uniform(1500, 2600)), float(rng.uniform(500, 750))
         horizon, rounds = int(rng.integers(3, 6)), int(rng.integers(2, 4))
         floor = float(rng.choice([0.0, 0.0, 0.3, 0.6]))
-        users = tuple(User((float(rng.uniform(0.15, 0.85) * length), float(rng.uniform(-400, 400))))
-                      for _ in range(K))
+        users = tuple(
+            User((float(rng.uniform(0.15, 0.85) * length), float(rng.uniform(-400, 400))))
+            for _ in range(K)
+        )
         eve = Eavesdropper((float(rng.uniform(0.2, 0.8) * length), float(rng.uniform(-300, 300))))
         kind = str(rng.choice(["none", "gaussian", "wind"]))
-        disturbance = {"none": Disturbance(), "gaussian": Disturbance(model="gaussian", std_m=3.0),
-                       "wind": Disturbance(model="wind", std_m=2.0, wind_mps=(0.5, 0.5, 0.0))}[kind]
+        disturbance = {
+            "none": Disturbance(),
+            "gaussian": Disturbance(model="gaussian", std_m=3.0),
+            "wind": Disturbance(model="wind", std_m=2.0, wind_mps=(0.5, 0.5, 0.0)),
+        }[kind]
         base = Scenario()
-        out.append(dataclasses.replace(
-            base, name=f"unseen{i}", seeds=(i,), users=users, eavesdropper=eve, disturbance=disturbance,
-            uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, z), goal_m=(length, 0.0, z), antennas=N),
-            limits=dataclasses.replace(base.limits, an_power_min_w=floor),
-            mpc=dataclasses.replace(base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=25)))
+        out.append(
+            dataclasses.replace(
+                base,
+                name=f"unseen{i}",
+                seeds=(i,),
+                users=users,
+                eavesdropper=eve,
+                disturbance=disturbance,
+                uav=dataclasses.replace(
+                    base.uav, start_m=(0.0, 0.0, z), goal_m=(length, 0.0, z), antennas=N
+                ),
+                limits=dataclasses.replace(base.limits, an_power_min_w=floor),
+                mpc=dataclasses.replace(
+                    base.mpc, horizon=horizon, inner_iterations=rounds, max_slots=25
+                ),
+            )
+        )
     return out
 
 
@@ -229,8 +389,11 @@ def on_sdp_states(sc: Scenario) -> dict[str, float]:
         for method, problem in problems.items():
             result = alternate(warm.copy(), data, problem, v_prev, data.inner_iterations).iterate
             _, w, m, _ = applied(result)
-            total[method] += float(rates_vectors(data.user_rows(q), data.eve_row(q), w, m,
-                                                 data.sigma2, data.sigma_e2)[2].sum())
+            total[method] += float(
+                rates_vectors(data.user_rows(q), data.eve_row(q), w, m, data.sigma2, data.sigma_e2)[
+                    2
+                ].sum()
+            )
             if method == "sdp":
                 plan = result
         q, v_prev = q + plan.v[0] * data.motion.slot_s + d[i], plan.v[0].copy()
@@ -249,28 +412,65 @@ def unseen(out: list[str], quick: bool) -> None:
         ratio = v["mean_secrecy_bps_hz"] / s["mean_secrecy_bps_hz"]
         same = on_sdp_states(sc)
         flown_total = s["mean_secrecy_bps_hz"] * s["n_slots"]
-        if abs(same["sdp"] - flown_total) > 1e-6 * max(1.0, flown_total):  # the replay must be that flight
-            raise RuntimeError(f"{sc.name}: the replayed sdp flight ({same['sdp']}) is not the flown one "
-                               f"({flown_total})")
+        if abs(same["sdp"] - flown_total) > 1e-6 * max(
+            1.0, flown_total
+        ):  # the replay must be that flight
+            raise RuntimeError(
+                f"{sc.name}: the replayed sdp flight ({same['sdp']}) is not the flown one "
+                f"({flown_total})"
+            )
         same_ratio = same["vector"] / same["sdp"]
         ratios.append(ratio)
         same_ratios.append(same_ratio)
-        rows.append([sc.name, len(sc.users), sc.uav.antennas, sc.mpc.horizon, sc.mpc.inner_iterations,
-                     f"{sc.limits.an_power_min_w:.1f}", sc.disturbance.model,
-                     f"{s['n_slots']} / {v['n_slots']}", f"{s['mean_secrecy_bps_hz']:.3f}",
-                     f"{v['mean_secrecy_bps_hz']:.3f}", f"{ratio:.3f}", f"{same_ratio:.3f}"])
-        print(f"  {sc.name}: vector / sdp {ratio:.3f} (on the sdp's states {same_ratio:.3f})", file=sys.stderr)
+        rows.append(
+            [
+                sc.name,
+                len(sc.users),
+                sc.uav.antennas,
+                sc.mpc.horizon,
+                sc.mpc.inner_iterations,
+                f"{sc.limits.an_power_min_w:.1f}",
+                sc.disturbance.model,
+                f"{s['n_slots']} / {v['n_slots']}",
+                f"{s['mean_secrecy_bps_hz']:.3f}",
+                f"{v['mean_secrecy_bps_hz']:.3f}",
+                f"{ratio:.3f}",
+                f"{same_ratio:.3f}",
+            ]
+        )
+        print(
+            f"  {sc.name}: vector / sdp {ratio:.3f} (on the sdp's states {same_ratio:.3f})",
+            file=sys.stderr,
+        )
     ratios, same_ratios = np.array(ratios), np.array(same_ratios)
-    out.append(table("SDP against vector SCA on random unseen scenarios (each flown to the goal, one seed)",
-                     ["scenario", "K", "N", "N_p", "tau", "AN floor [W]", "disturbance", "slots sdp / vector",
-                      "secrecy sdp", "secrecy vector", "vector / sdp", "vector / sdp, on the sdp's states"],
-                     rows))
-    out.append(f"Vector / sdp mean secrecy over {len(ratios)} scenarios: mean **{ratios.mean():.3f}**, "
-               f"min {ratios.min():.3f}, max {ratios.max():.3f}; {int((ratios < 0.99).sum())} below 0.99. "
-               "The two flights part after a few slots, so this ratio compares two trajectories. "
-               f"Solved from the same states (the sdp's flight, both methods from the same warm start "
-               f"at every slot): mean **{same_ratios.mean():.3f}**, min {same_ratios.min():.3f}, "
-               f"max {same_ratios.max():.3f}; {int((same_ratios < 0.99).sum())} below 0.99.\n")
+    out.append(
+        table(
+            "SDP against vector SCA on random unseen scenarios (each flown to the goal, one seed)",
+            [
+                "scenario",
+                "K",
+                "N",
+                "N_p",
+                "tau",
+                "AN floor [W]",
+                "disturbance",
+                "slots sdp / vector",
+                "secrecy sdp",
+                "secrecy vector",
+                "vector / sdp",
+                "vector / sdp, on the sdp's states",
+            ],
+            rows,
+        )
+    )
+    out.append(
+        f"Vector / sdp mean secrecy over {len(ratios)} scenarios: mean **{ratios.mean():.3f}**, "
+        f"min {ratios.min():.3f}, max {ratios.max():.3f}; {int((ratios < 0.99).sum())} below 0.99. "
+        "The two flights part after a few slots, so this ratio compares two trajectories. "
+        f"Solved from the same states (the sdp's flight, both methods from the same warm start "
+        f"at every slot): mean **{same_ratios.mean():.3f}**, min {same_ratios.min():.3f}, "
+        f"max {same_ratios.max():.3f}; {int((same_ratios < 0.99).sum())} below 0.99.\n"
+    )
 
 
 # --------------------------------------------------------------------------- fresh processes
@@ -313,8 +513,11 @@ def code_of(rev: str | None) -> Path:
         return HERE.parent
     if rev not in _CODE:
         folder = Path(tempfile.mkdtemp(prefix=f"uavsec-{rev}-"))
-        archive = subprocess.run(["git", "-C", str(HERE.parent), "archive", rev, "uavsec_cli"],
-                                 check=True, capture_output=True).stdout
+        archive = subprocess.run(
+            ["git", "-C", str(HERE.parent), "archive", rev, "uavsec_cli"],
+            check=True,
+            capture_output=True,
+        ).stdout
         subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
         _CODE[rev] = folder
     return _CODE[rev]
@@ -341,24 +544,39 @@ def _cap(gb: float | None):
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (int(gb * 2**30), resource.RLIM_INFINITY))
+
     return limit
 
 
-def probe_case(sc: Scenario, method: str, rev: str | None = None, cap_gb: float | None = None) -> dict:
+def probe_case(
+    sc: Scenario, method: str, rev: str | None = None, cap_gb: float | None = None
+) -> dict:
     """One case in a fresh process on revision ``rev``'s code: wall, peak resident memory, outcome."""
     import json
 
-    done = subprocess.run([sys.executable, "-c", PROBE, scenario_to_toml(sc), method], **_where(rev),
-                          capture_output=True, text=True, preexec_fn=_cap(cap_gb))
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, scenario_to_toml(sc), method],
+        **_where(rev),
+        capture_output=True,
+        text=True,
+        preexec_fn=_cap(cap_gb),
+    )
     if done.returncode != 0:
-        return dict(error=(done.stderr.strip().splitlines() or ["?"])[-1], returncode=done.returncode)
+        return dict(
+            error=(done.stderr.strip().splitlines() or ["?"])[-1], returncode=done.returncode
+        )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def import_time(modules: Sequence[str], rev: str | None = None) -> float:
     """Seconds to import ``modules`` in a fresh interpreter (startup itself excluded)."""
-    done = subprocess.run([sys.executable, "-c", IMPORTS, *modules], **_where(rev),
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", IMPORTS, *modules],
+        **_where(rev),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(done.stdout.strip())
 
 
@@ -366,8 +584,22 @@ def run_time(path: Path, workers: int, rev: str | None = None) -> float:
     """Wall time of `python -m uavsec_cli run` on a scenario file, interpreter start included."""
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "uavsec_cli", "run", str(path), "--out", out,
-                        "--workers", str(workers)], **_where(rev), check=True, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "uavsec_cli",
+                "run",
+                str(path),
+                "--out",
+                out,
+                "--workers",
+                str(workers),
+            ],
+            **_where(rev),
+            check=True,
+            capture_output=True,
+        )
         return time.perf_counter() - t0
 
 
@@ -397,17 +629,24 @@ def _wall(r: dict) -> str:
 def bcd_scaling(out: list[str], before: str | None, quick: bool) -> None:
     """BCD's peak memory and time per case against bcd.slots, at K = 4, N = 4."""
     rows = []
-    for slots in ((10, 20) if quick else (10, 20, 40, 80)):
+    for slots in (10, 20) if quick else (10, 20, 40, 80):
         old = None
         if before is not None and slots <= 40:  # the old joint form needed 15 GB at 40 slots
-            old = probe_case(bcd_scenario(slots), "bcd", before, cap_gb=None if slots <= 20 else 6.0)
+            old = probe_case(
+                bcd_scenario(slots), "bcd", before, cap_gb=None if slots <= 20 else 6.0
+            )
         new = probe_case(bcd_scenario(slots), "bcd")
         row = [slots]
         if before is not None:
             row += ["—" if old is None else _mb(old), "—" if old is None else _wall(old)]
-        row += [_mb(new), _wall(new), new.get("rounds", "—"), new.get("n", "—"),
-                f"{new['final']:.1f}" if "final" in new else "—",
-                f"{new['phi']:.4f}" if new.get("phi") is not None else "—"]
+        row += [
+            _mb(new),
+            _wall(new),
+            new.get("rounds", "—"),
+            new.get("n", "—"),
+            f"{new['final']:.1f}" if "final" in new else "—",
+            f"{new['phi']:.4f}" if new.get("phi") is not None else "—",
+        ]
         if before is not None:
             row.append(f"{old['phi']:.4f}" if old and old.get("phi") is not None else "—")
         rows.append(row)
@@ -418,15 +657,23 @@ def bcd_scaling(out: list[str], before: str | None, quick: bool) -> None:
     header += ["peak [MB]", "wall [s]", "rounds", "planned slots", "final dist [m]", "Phi"]
     if before is not None:
         header.append(f"Phi at {before}")
-    out.append(table("BCD scaling in bcd.slots (K = 4, N = 4, SDP method; one case per fresh "
-                     "process; peak = VmHWM)", header, rows))
-    out.append("Before: P4, P5.2 and P6.1 compiled jointly over all slots; cvxpy's cone "
-               "restructuring grew cubically with the slots (at 40 slots the revision before "
-               "was run under a 6 GB address-space cap). Now: the one-pass restructuring "
-               "(uavsec_cli/subproblems/compile_fix.py), and P5.2/P6.1 solved 6 slots at a time "
-               "with one compiled problem. Phi is the last round's penalized objective of the "
-               f"plan (a nonconvex alternation: equal to solver tolerance over the first rounds, "
-               f"it may drift by a fraction of a percent over 20+ rounds). Times: {load_note()}.\n")
+    out.append(
+        table(
+            "BCD scaling in bcd.slots (K = 4, N = 4, SDP method; one case per fresh "
+            "process; peak = VmHWM)",
+            header,
+            rows,
+        )
+    )
+    out.append(
+        "Before: P4, P5.2 and P6.1 compiled jointly over all slots; cvxpy's cone "
+        "restructuring grew cubically with the slots (at 40 slots the revision before "
+        "was run under a 6 GB address-space cap). Now: the one-pass restructuring "
+        "(uavsec_cli/subproblems/compile_fix.py), and P5.2/P6.1 solved 6 slots at a time "
+        "with one compiled problem. Phi is the last round's penalized objective of the "
+        f"plan (a nonconvex alternation: equal to solver tolerance over the first rounds, "
+        f"it may drift by a fraction of a percent over 20+ rounds). Times: {load_note()}.\n"
+    )
 
 
 def memory_per_method(out: list[str]) -> None:
@@ -438,10 +685,17 @@ def memory_per_method(out: list[str]) -> None:
         r = probe_case(sc, method)
         rows.append([method, _mb(r), _wall(r), r.get("n", "—")])
         print(f"  {method}: {rows[-1]}", file=sys.stderr)
-    out.append(table("Peak memory per method (K = 4, N = 4, N_p = 5, tau = 3, SDP; MPC flights "
-                     "capped at 10 slots, BCD over 40 slots; one case per fresh process)",
-                     ["method", "peak [MB]", "wall [s]", "slots"], rows))
-    out.append(f"Peak = VmHWM of the process, the interpreter and imports included. {load_note()}.\n")
+    out.append(
+        table(
+            "Peak memory per method (K = 4, N = 4, N_p = 5, tau = 3, SDP; MPC flights "
+            "capped at 10 slots, BCD over 40 slots; one case per fresh process)",
+            ["method", "peak [MB]", "wall [s]", "slots"],
+            rows,
+        )
+    )
+    out.append(
+        f"Peak = VmHWM of the process, the interpreter and imports included. {load_note()}.\n"
+    )
 
 
 EMPTY_TOML = """name = "bench-empty"
@@ -493,36 +747,61 @@ def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
     for label, modules in parts.items():
         times = {rev: min(import_time(modules, rev) for _ in range(repeats)) for rev in revs}
         rows.append([f"import {label}", *(f"{times[rev]:.2f}" for rev in revs)])
-    rows.append(["compile P4 + P5.2 + P6.1 (K = 2, N = 4, N_p = 3): first solve minus re-solve",
-                 *(f"{compile_cost(rev):.2f}" for rev in revs)])
+    rows.append(
+        [
+            "compile P4 + P5.2 + P6.1 (K = 2, N = 4, N_p = 3): first solve minus re-solve",
+            *(f"{compile_cost(rev):.2f}" for rev in revs),
+        ]
+    )
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
-        files = {"4 empty cases (start = goal)": Path(tmp) / "empty.toml",
-                 "4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)": Path(tmp) / "short.toml"}
+        files = {
+            "4 empty cases (start = goal)": Path(tmp) / "empty.toml",
+            "4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)": Path(tmp)
+            / "short.toml",
+        }
         files["4 empty cases (start = goal)"].write_text(EMPTY_TOML)
         files["4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)"].write_text(SHORT_TOML)
         for label, path in files.items():
             for workers in (1, 2):
                 for rev in revs:  # interleaved: both revisions under the same load
-                    runs[label, workers, rev] = min(run_time(path, workers, rev) for _ in range(repeats))
-                rows.append([f"`uavsec run`, {label}, --workers {workers}",
-                             *(f"{runs[label, workers, rev]:.2f}" for rev in revs)])
-            rows.append([f"speed-up 2 workers / 1, {label}",
-                         *(f"{runs[label, 1, rev] / runs[label, 2, rev]:.2f}x" for rev in revs)])
-    out.append(table(f"Fixed cost of a run [s] (min of {repeats}; fresh processes)",
-                     ["what", *(name[rev] for rev in revs)], rows))
-    out.append(f"Measured on a shared machine, {load_note()}: the two revisions were run "
-               "interleaved, so their ratio is the comparison; absolute times are the load's.\n")
+                    runs[label, workers, rev] = min(
+                        run_time(path, workers, rev) for _ in range(repeats)
+                    )
+                rows.append(
+                    [
+                        f"`uavsec run`, {label}, --workers {workers}",
+                        *(f"{runs[label, workers, rev]:.2f}" for rev in revs),
+                    ]
+                )
+            rows.append(
+                [
+                    f"speed-up 2 workers / 1, {label}",
+                    *(f"{runs[label, 1, rev] / runs[label, 2, rev]:.2f}x" for rev in revs),
+                ]
+            )
+    out.append(
+        table(
+            f"Fixed cost of a run [s] (min of {repeats}; fresh processes)",
+            ["what", *(name[rev] for rev in revs)],
+            rows,
+        )
+    )
+    out.append(
+        f"Measured on a shared machine, {load_note()}: the two revisions were run "
+        "interleaved, so their ratio is the comparison; absolute times are the load's.\n"
+    )
     out.append(FIXED_COST_NOTE)
 
 
 FIXED_COST_NOTE = (
-    "What changed (docs/decisions.md, \"A run's fixed cost\"): the parent imports neither pandas "
+    'What changed (docs/decisions.md, "A run\'s fixed cost"): the parent imports neither pandas '
     "(read lazily) nor the controller (the workers import the case function by name, from a fork "
     "server started first thing); cvxpy comes without scipy.stats; workers only compute and the "
     "parent makes the Arrow tables (pyarrow's first conversion imports pandas, done while the fork "
     "server imports); a case at its goal builds no subproblem. A 2-worker speed-up needs a free "
-    "core: under the load above there was none, so the ratios say little about a quiet machine.\n")
+    "core: under the load above there was none, so the ratios say little about a quiet machine.\n"
+)
 
 COMPILE = r"""
 import sys, time, tomllib, warnings
@@ -542,8 +821,13 @@ print((t1 - t0) - (t2 - t1))
 
 
 def compile_cost(rev: str | None) -> float:
-    done = subprocess.run([sys.executable, "-c", COMPILE, SHORT_TOML], **_where(rev),
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", COMPILE, SHORT_TOML],
+        **_where(rev),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(done.stdout.strip().splitlines()[-1])
 
 
@@ -557,7 +841,7 @@ def merge_sections(path: Path, blocks: dict[str, str]) -> str:
         start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
         marked = f"{start}\n{block.rstrip()}\n{end}"
         if start in text and end in text:
-            text = text[:text.index(start)] + marked + text[text.index(end) + len(end):]
+            text = text[: text.index(start)] + marked + text[text.index(end) + len(end) :]
         else:
             text = text.rstrip() + "\n\n" + marked + "\n"
     return text
@@ -567,23 +851,36 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a smaller scaling grid")
     parser.add_argument("--out", type=Path, default=HERE / "results.md")
-    parser.add_argument("--sections", nargs="+", metavar="NAME",
-                        help="run only these sections and replace (or add) them in --out")
-    parser.add_argument("--before", metavar="REV",
-                        help="also measure memory and fixed cost on this git revision's code")
+    parser.add_argument(
+        "--sections",
+        nargs="+",
+        metavar="NAME",
+        help="run only these sections and replace (or add) them in --out",
+    )
+    parser.add_argument(
+        "--before",
+        metavar="REV",
+        help="also measure memory and fixed cost on this git revision's code",
+    )
     args = parser.parse_args()
-    head = [f"# uavsec benchmark\n\nMachine: {platform.processor() or platform.machine()}, "
-            f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
-            "Per-step statistics exclude slot 0 (compilation).\n"]
+    head = [
+        f"# uavsec benchmark\n\nMachine: {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}. "
+        "Per-step statistics exclude slot 0 (compilation).\n"
+    ]
     sections = {
-        "reference": lambda out: reference(out), "scaling": lambda out: scaling(out, args.quick),
-        "throughput": lambda out: throughput(out), "methods": lambda out: methods(out, args.quick),
+        "reference": lambda out: reference(out),
+        "scaling": lambda out: scaling(out, args.quick),
+        "throughput": lambda out: throughput(out),
+        "methods": lambda out: methods(out, args.quick),
         "unseen": lambda out: unseen(out, args.quick),
         "bcd": lambda out: bcd_scaling(out, args.before, args.quick),
         "memory": lambda out: memory_per_method(out),
         "fixedcost": lambda out: fixed_cost(out, args.before),
         "arrival": lambda out: arrival(out, args.quick),
-        "robust": lambda out: __import__("robust").robust_eavesdroppers(out, args.quick),  # bench/robust.py
+        "robust": lambda out: __import__("robust").robust_eavesdroppers(
+            out, args.quick
+        ),  # bench/robust.py
     }
     chosen = args.sections or list(sections)
     unknown = [n for n in chosen if n not in sections]
@@ -600,8 +897,11 @@ def main() -> None:
     if args.sections:
         args.out.write_text(merge_sections(args.out, blocks))
     else:
-        args.out.write_text("\n".join(head + [f"<!-- bench:{n} -->\n{b}\n<!-- /bench:{n} -->"
-                                                for n, b in blocks.items()]))
+        args.out.write_text(
+            "\n".join(
+                head + [f"<!-- bench:{n} -->\n{b}\n<!-- /bench:{n} -->" for n, b in blocks.items()]
+            )
+        )
     print(f"wrote {args.out}")
 
 

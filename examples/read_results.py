@@ -42,7 +42,9 @@ def final_distances(root: str | Path) -> pd.DataFrame:
     v = last[["vx_mps", "vy_mps", "vz_mps"]].to_numpy()
     d = last[["dx_m", "dy_m", "dz_m"]].to_numpy()
     end = q + v * slot_s + d
-    rebuilt = pd.Series(np.linalg.norm(end - goal, axis=1), index=last.index, name="final_distance_m")
+    rebuilt = pd.Series(
+        np.linalg.norm(end - goal, axis=1), index=last.index, name="final_distance_m"
+    )
     out = cases[["case_id", "method", *swept, "seed", "reached_goal"]].copy()
     out["final_distance_m"] = out["case_id"].map(rebuilt)
     out["stored_final_distance_m"] = cases["final_distance_m"]
@@ -59,8 +61,12 @@ def fig4_panel(frame: pd.DataFrame) -> pd.DataFrame:
     else:
         by = ["method"]
     frame = frame.drop_duplicates([*by, "seed"])  # the same flight, stored once per forecast value
-    return (frame.groupby(by)["final_distance_m"].agg(["mean", "min", "max", "count"])
-            .rename(columns={"count": "seeds"}).reset_index())
+    return (
+        frame.groupby(by)["final_distance_m"]
+        .agg(["mean", "min", "max", "count"])
+        .rename(columns={"count": "seeds"})
+        .reset_index()
+    )
 
 
 def main(argv: list[str]) -> int:

@@ -33,14 +33,46 @@ KEY_PATHS = tuple(
     + [(table, key) for table, v in FULL.items() if isinstance(v, dict) for key in v]
     + [("users", 0, "position_m"), ("figure",), ("sweep",)]
 )
-SECTIONS = tuple(k for k, v in FULL.items() if isinstance(v, (dict, list)) and k not in ("methods", "seeds"))
+SECTIONS = tuple(
+    k for k, v in FULL.items() if isinstance(v, (dict, list)) and k not in ("methods", "seeds")
+)
 
 # Replacement values: every kind of number and wrong type.
 HOSTILE_VALUES = (
-    1e300, -1e300, 1e-300, -1e-300, 0, 0.0, -1, -1.0, -0.0, 1, 2.5, 10**18, -(10**18),
-    math.inf, -math.inf, math.nan, "5", "", "nan", True, False, [], [1.0], [1.0, 2.0],
-    [0.0, 0.0, 0.0], [1.0, 2.0, 3.0, 4.0], [math.nan, 0.0, 600.0], [1e300, 0.0, 600.0],
-    [0.0, 0.0, 1e300], ["a", "b", "c"], [[1.0], [2.0]], {"x": 1.0}, {}, {"position_m": [0.0, 0.0]},
+    1e300,
+    -1e300,
+    1e-300,
+    -1e-300,
+    0,
+    0.0,
+    -1,
+    -1.0,
+    -0.0,
+    1,
+    2.5,
+    10**18,
+    -(10**18),
+    math.inf,
+    -math.inf,
+    math.nan,
+    "5",
+    "",
+    "nan",
+    True,
+    False,
+    [],
+    [1.0],
+    [1.0, 2.0],
+    [0.0, 0.0, 0.0],
+    [1.0, 2.0, 3.0, 4.0],
+    [math.nan, 0.0, 600.0],
+    [1e300, 0.0, 600.0],
+    [0.0, 0.0, 1e300],
+    ["a", "b", "c"],
+    [[1.0], [2.0]],
+    {"x": 1.0},
+    {},
+    {"position_m": [0.0, 0.0]},
     [{"position_m": [0.0, 0.0]}],
 )
 
@@ -106,8 +138,13 @@ def bounded(data: dict, slots: int = 2) -> dict:
     cap, so invalid values still reach the loader as written.
     """
     out = copy.deepcopy(data)
-    caps = {("mpc", "max_slots"): slots, ("mpc", "horizon"): 2, ("mpc", "inner_iterations"): 2,
-            ("uav", "antennas"): 3, ("bcd", "slots"): 3}
+    caps = {
+        ("mpc", "max_slots"): slots,
+        ("mpc", "horizon"): 2,
+        ("mpc", "inner_iterations"): 2,
+        ("uav", "antennas"): 3,
+        ("bcd", "slots"): 3,
+    }
     for (table, key), cap in caps.items():
         node = out.setdefault(table, {})
         if isinstance(node, dict) and (key not in node or _big_int(node[key], cap)):
@@ -125,7 +162,9 @@ def bounded(data: dict, slots: int = 2) -> dict:
         for key, values in sweep.items():
             if isinstance(values, list) and values:
                 first = values[0]
-                sweep[key] = [dotted[key] if key in dotted and _big_int(first, dotted[key]) else first]
+                sweep[key] = [
+                    dotted[key] if key in dotted and _big_int(first, dotted[key]) else first
+                ]
     return out
 
 
@@ -147,13 +186,18 @@ def to_toml(data: dict) -> str:
             lines += ["", f"[{_key(key)}]", *(f"{_key(k)} = {_value(v)}" for k, v in value.items())]
         elif _table(value):
             for table in value:
-                lines += ["", f"[[{_key(key)}]]", *(f"{_key(k)} = {_value(v)}" for k, v in table.items())]
+                lines += [
+                    "",
+                    f"[[{_key(key)}]]",
+                    *(f"{_key(k)} = {_value(v)}" for k, v in table.items()),
+                ]
     return "\n".join(lines) + "\n"
 
 
 def _table(value) -> bool:
-    return isinstance(value, dict) or (isinstance(value, list) and bool(value)
-                                       and all(isinstance(v, dict) for v in value))
+    return isinstance(value, dict) or (
+        isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+    )
 
 
 def _key(key) -> str:

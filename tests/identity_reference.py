@@ -23,7 +23,9 @@ from uavsec_cli.scenario import expand_cases, parse_scenario
 
 OUT = Path(__file__).resolve().parent / "data" / "identity_reference.json"
 SCENARIO = {
-    "name": "identity", "methods": ["online_mpc", "bcd"], "seeds": [0],
+    "name": "identity",
+    "methods": ["online_mpc", "bcd"],
+    "seeds": [0],
     "uav": {"start_m": [0.0, 0.0, 600.0], "goal_m": [900.0, 0.0, 600.0]},
     "users": [{"position_m": [300.0, 200.0]}, {"position_m": [700.0, -200.0]}],
     "eavesdropper": {"position_m": [500.0, 150.0]},
@@ -56,8 +58,12 @@ def flights() -> dict:
     result = {}
     for case in cases:
         r = run_case(case)
-        result[case.case_id] = {"case": plain([r.case])[0], "slots": plain(r.slots), "users": plain(r.users),
-                                "iterations": plain(r.iterations)}
+        result[case.case_id] = {
+            "case": plain([r.case])[0],
+            "slots": plain(r.slots),
+            "users": plain(r.users),
+            "iterations": plain(r.iterations),
+        }
     return result
 
 

@@ -26,5 +26,11 @@ def recompute_slot(row, scenario):
     v = np.array([row["vx_mps"], row["vy_mps"], row["vz_mps"]])
     w, m = stored_vectors(row, data.K, data.N)
     R, C, Rs = rates_vectors(data.user_rows(q), data.eve_row(q), w, m, data.sigma2, data.sigma_e2)
-    return R, C, Rs, float(propulsion_power(v, data.propulsion)), float(np.sum(np.abs(w) ** 2)), \
-        float(np.sum(np.abs(m) ** 2))
+    return (
+        R,
+        C,
+        Rs,
+        float(propulsion_power(v, data.propulsion)),
+        float(np.sum(np.abs(w) ** 2)),
+        float(np.sum(np.abs(m) ** 2)),
+    )

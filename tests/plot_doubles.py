@@ -37,7 +37,7 @@ def _nominal(sc: Scenario, secrecy_bias: float = 0.0) -> np.ndarray:
     if secrecy_bias:
         users = np.array([u.position_m for u in sc.users])
         eve = np.array(sc.eavesdropper.position_m)
-        near = lambda c: np.exp(-((q[:, 0] - c) ** 2) / (2 * 250.0 ** 2))  # noqa: E731
+        near = lambda c: np.exp(-((q[:, 0] - c) ** 2) / (2 * 250.0**2))  # noqa: E731
         dz = -180 * sum(near(u[0]) for u in users) + 220 * near(eve[0])
         dy = sum(0.35 * u[1] * near(u[0]) for u in users) - 0.3 * eve[1] * near(eve[0])
         taper = np.sin(np.pi * s)  # start and goal unchanged
@@ -47,7 +47,9 @@ def _nominal(sc: Scenario, secrecy_bias: float = 0.0) -> np.ndarray:
     return q
 
 
-def _fly(nominal: np.ndarray, d: np.ndarray, closed_loop: bool, t_c: float) -> tuple[np.ndarray, np.ndarray]:
+def _fly(
+    nominal: np.ndarray, d: np.ndarray, closed_loop: bool, t_c: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Positions q(0..n-1) and applied velocities v(0..n-1); q(n) = q(n-1) + v t_c + d."""
     q, v = [nominal[0].copy()], []
     for i in range(len(nominal) - 1):
@@ -60,21 +62,48 @@ def _fly(nominal: np.ndarray, d: np.ndarray, closed_loop: bool, t_c: float) -> t
 def _iterations(rng, slot: int, rounds: int) -> list[dict]:
     """init, then P4/P5/P6 per round: J and Phi falling, then flat."""
     rows, phi, j = [], 30.0 + rng.random(), 8.5 + rng.random()
-    rows.append(dict(slot=slot, iteration=0, stage="init", objective=j, violation=2.4,
-                     penalized_objective=phi, solver_s=0.0, status=""))
+    rows.append(
+        dict(
+            slot=slot,
+            iteration=0,
+            stage="init",
+            objective=j,
+            violation=2.4,
+            penalized_objective=phi,
+            solver_s=0.0,
+            status="",
+        )
+    )
     for n in range(1, rounds + 1):
         for stage, drop in (("P4", 0.3), ("P5", 0.6), ("P6", 0.1)):
             gain = drop * 0.5 ** (n - 1)
             j -= gain * (1.0 if n > 1 else 0.8)
             phi = j + (0.0 if stage != "P4" or n > 1 else 23.0)  # slack gone after P5 of round 1
-            rows.append(dict(slot=slot, iteration=n, stage=stage, objective=j,
-                             violation=0.0 if phi == j else 2.3, penalized_objective=phi,
-                             solver_s=0.004, status="optimal"))
+            rows.append(
+                dict(
+                    slot=slot,
+                    iteration=n,
+                    stage=stage,
+                    objective=j,
+                    violation=0.0 if phi == j else 2.3,
+                    penalized_objective=phi,
+                    solver_s=0.004,
+                    status="optimal",
+                )
+            )
     return rows
 
 
-def synthetic_case(case, *, d_scale: float = 0.0, drift: float = 0.0, closed_loop: bool = True,
-                   secrecy_bias: float = 0.0, tx_w: float = 1.0, stop_early: bool = True) -> CaseResult:
+def synthetic_case(
+    case,
+    *,
+    d_scale: float = 0.0,
+    drift: float = 0.0,
+    closed_loop: bool = True,
+    secrecy_bias: float = 0.0,
+    tx_w: float = 1.0,
+    stop_early: bool = True,
+) -> CaseResult:
     """A CaseResult for ``case``: a flight along the nominal path, with disturbance."""
     sc = case.scenario
     rng = np.random.default_rng(case.seed + 17)
@@ -93,27 +122,69 @@ def synthetic_case(case, *, d_scale: float = 0.0, drift: float = 0.0, closed_loo
         w = rng.normal(size=(K * N, 2)) * np.sqrt(p_tx / (2 * K * N))
         m = rng.normal(size=(N, 2)) * np.sqrt(p_an / (2 * N))
         secrecy = float(K * (0.6 + 0.2 * rng.random()))
-        slots.append(dict(
-            slot=i, t_s=i * t_c, x_m=q[i, 0], y_m=q[i, 1], z_m=q[i, 2],
-            vx_mps=v[i, 0], vy_mps=v[i, 1], vz_mps=v[i, 2], dx_m=d[i, 0], dy_m=d[i, 1], dz_m=d[i, 2],
-            dist_to_goal_m=float(np.linalg.norm(q[i] - data.goal)), p_fly_w=p_fly, p_tx_w=p_tx,
-            p_an_w=p_an, p_total_w=p_fly + p_tx + p_an, secrecy_sum_bps_hz=secrecy, feasible=True,
-            max_violation=0.0, inner_iterations=sc.mpc.inner_iterations, step_wall_s=0.05,
-            solver_s=0.02, w_re=w[:, 0], w_im=w[:, 1], m_re=m[:, 0], m_im=m[:, 1]))
+        slots.append(
+            dict(
+                slot=i,
+                t_s=i * t_c,
+                x_m=q[i, 0],
+                y_m=q[i, 1],
+                z_m=q[i, 2],
+                vx_mps=v[i, 0],
+                vy_mps=v[i, 1],
+                vz_mps=v[i, 2],
+                dx_m=d[i, 0],
+                dy_m=d[i, 1],
+                dz_m=d[i, 2],
+                dist_to_goal_m=float(np.linalg.norm(q[i] - data.goal)),
+                p_fly_w=p_fly,
+                p_tx_w=p_tx,
+                p_an_w=p_an,
+                p_total_w=p_fly + p_tx + p_an,
+                secrecy_sum_bps_hz=secrecy,
+                feasible=True,
+                max_violation=0.0,
+                inner_iterations=sc.mpc.inner_iterations,
+                step_wall_s=0.05,
+                solver_s=0.02,
+                w_re=w[:, 0],
+                w_im=w[:, 1],
+                m_re=m[:, 0],
+                m_im=m[:, 1],
+            )
+        )
         for k in range(K):
-            users.append(dict(slot=i, user=k, rate_bps_hz=1.0 + rng.random(),
-                              eve_rate_bps_hz=0.5 * rng.random(), secrecy_bps_hz=secrecy / K,
-                              rank1_gap=1e-4 * rng.random()))
-    iterations = [row for i in range(len(q)) for row in _iterations(rng, i, sc.mpc.inner_iterations)]
+            users.append(
+                dict(
+                    slot=i,
+                    user=k,
+                    rate_bps_hz=1.0 + rng.random(),
+                    eve_rate_bps_hz=0.5 * rng.random(),
+                    secrecy_bps_hz=secrecy / K,
+                    rank1_gap=1e-4 * rng.random(),
+                )
+            )
+    iterations = [
+        row for i in range(len(q)) for row in _iterations(rng, i, sc.mpc.inner_iterations)
+    ]
     final_q = q[-1] + v[-1] * t_c + d[len(q) - 1]
     final = float(np.linalg.norm(final_q - data.goal))
     mean = lambda key: float(np.mean([r[key] for r in slots]))  # noqa: E731
-    row = dict(case_id=case.case_id, method=case.method, seed=case.seed, status="ok", n_slots=len(slots),
-               reached_goal=final <= sc.mpc.goal_tolerance_m, final_distance_m=final,
-               mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"), mean_total_power_w=mean("p_total_w"),
-               mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots])),
-               energy_j=float(sum(r["p_total_w"] for r in slots) * t_c), wall_s=1.0, solver_s=0.5,
-               **dict(case.swept))
+    row = dict(
+        case_id=case.case_id,
+        method=case.method,
+        seed=case.seed,
+        status="ok",
+        n_slots=len(slots),
+        reached_goal=final <= sc.mpc.goal_tolerance_m,
+        final_distance_m=final,
+        mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"),
+        mean_total_power_w=mean("p_total_w"),
+        mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots])),
+        energy_j=float(sum(r["p_total_w"] for r in slots) * t_c),
+        wall_s=1.0,
+        solver_s=0.5,
+        **dict(case.swept),
+    )
     return CaseResult(row, slots, users, iterations)
 
 
@@ -127,9 +198,16 @@ def write_store(parent: Path, scenario: Scenario, make_case, with_manifest: bool
     for case in cases:
         store.write_case(root, store.case_tables(make_case(case), swept))
     if with_manifest:
-        store.write_manifest(root, {"scenario": scenario.name, "figure": scenario.figure,
-                                    "n_cases": len(cases), "state": "finished",
-                                    "cases": {c.case_id: {"status": "ok"} for c in cases}})
+        store.write_manifest(
+            root,
+            {
+                "scenario": scenario.name,
+                "figure": scenario.figure,
+                "n_cases": len(cases),
+                "state": "finished",
+                "cases": {c.case_id: {"status": "ok"} for c in cases},
+            },
+        )
     return root
 
 
@@ -144,13 +222,19 @@ def build_fig2(parent: Path) -> Path:
 def build_fig3(parent: Path) -> Path:
     sc = _scenario("fig3", sweep=(("weights.secrecy", (0.001, 0.01, 0.05)),))
     bias = {0.001: 0.0, 0.01: 0.45, 0.05: 1.0}
-    return write_store(parent, sc, lambda c: synthetic_case(c, secrecy_bias=bias[c.scenario.weights.secrecy]))
+    return write_store(
+        parent, sc, lambda c: synthetic_case(c, secrecy_bias=bias[c.scenario.weights.secrecy])
+    )
 
 
 def build_fig4(parent: Path) -> Path:
-    sc = _scenario("fig4", methods=("online_mpc", "offline_mpc", "bcd"), seeds=(0, 1),
-                   disturbance=Disturbance(model="wind", std_m=8.0, wind_mps=(0.3, 1.0, 0.0)),
-                   sweep=(("disturbance.forecast", ("none", "exact")),))
+    sc = _scenario(
+        "fig4",
+        methods=("online_mpc", "offline_mpc", "bcd"),
+        seeds=(0, 1),
+        disturbance=Disturbance(model="wind", std_m=8.0, wind_mps=(0.3, 1.0, 0.0)),
+        sweep=(("disturbance.forecast", ("none", "exact")),),
+    )
 
     def make(case):
         forecast = case.scenario.disturbance.forecast
@@ -161,9 +245,15 @@ def build_fig4(parent: Path) -> Path:
 
 
 def build_fig5(parent: Path) -> Path:
-    sc = _scenario("fig5", seeds=(0, 1, 2), disturbance=Disturbance(model="gaussian"),
-                   sweep=(("disturbance.std_m", (0.0, 5.0, 15.0)),))
-    return write_store(parent, sc, lambda c: synthetic_case(c, d_scale=c.scenario.disturbance.std_m))
+    sc = _scenario(
+        "fig5",
+        seeds=(0, 1, 2),
+        disturbance=Disturbance(model="gaussian"),
+        sweep=(("disturbance.std_m", (0.0, 5.0, 15.0)),),
+    )
+    return write_store(
+        parent, sc, lambda c: synthetic_case(c, d_scale=c.scenario.disturbance.std_m)
+    )
 
 
 def _power_case(case, x: float) -> CaseResult:
@@ -173,31 +263,61 @@ def _power_case(case, x: float) -> CaseResult:
 
 
 def build_fig6(parent: Path) -> Path:
-    sc = _scenario("fig6", seeds=(0, 1), limits=Limits(),
-                   sweep=(("mpc.horizon", (1, 3, 5)), ("limits.an_power_min_w", (0.0, 0.5)),
-                          ("limits.r_max_bps_hz", (0.5, 1.0))))
+    sc = _scenario(
+        "fig6",
+        seeds=(0, 1),
+        limits=Limits(),
+        sweep=(
+            ("mpc.horizon", (1, 3, 5)),
+            ("limits.an_power_min_w", (0.0, 0.5)),
+            ("limits.r_max_bps_hz", (0.5, 1.0)),
+        ),
+    )
     return write_store(parent, sc, lambda c: _power_case(c, c.scenario.mpc.horizon))
 
 
 def build_fig7(parent: Path) -> Path:
-    sc = _scenario("fig7", seeds=(0, 1),
-                   sweep=(("users.count", (1, 2, 3, 4)), ("limits.an_power_min_w", (0.0, 0.5)),
-                          ("limits.r_max_bps_hz", (0.5, 1.0))))
+    sc = _scenario(
+        "fig7",
+        seeds=(0, 1),
+        sweep=(
+            ("users.count", (1, 2, 3, 4)),
+            ("limits.an_power_min_w", (0.0, 0.5)),
+            ("limits.r_max_bps_hz", (0.5, 1.0)),
+        ),
+    )
     return write_store(parent, sc, lambda c: _power_case(c, 2 * len(c.scenario.users)))
 
 
 def build_fig9(parent: Path) -> Path:
-    sc = _scenario("fig9", seeds=(0, 1), sweep=(("weights.flight_power", (0.0, 0.1, 0.3)),
-                                                ("weights.secrecy", (0.01, 0.1))))
-    # A heavier power weight: a shorter step would fly slower; the double stops early when it misses.
-    return write_store(parent, sc, lambda c: synthetic_case(
-        c, secrecy_bias=10 * c.scenario.weights.secrecy, d_scale=2.0 + 40.0 * c.scenario.weights.flight_power))
+    sc = _scenario(
+        "fig9",
+        seeds=(0, 1),
+        sweep=(("weights.flight_power", (0.0, 0.1, 0.3)), ("weights.secrecy", (0.01, 0.1))),
+    )
+    # A heavier power weight: a shorter step would fly slower; the double stops early when it
+    # misses.
+    return write_store(
+        parent,
+        sc,
+        lambda c: synthetic_case(
+            c,
+            secrecy_bias=10 * c.scenario.weights.secrecy,
+            d_scale=2.0 + 40.0 * c.scenario.weights.flight_power,
+        ),
+    )
 
 
 def build_fig8(parent: Path) -> Path:
-    sc = _scenario("fig8", seeds=(0, 1), limits=Limits(r_max_bps_hz=0.5),
-                   sweep=(("eavesdroppers.error_radius_m", (0.0, 100.0, 200.0)),
-                          ("robust.design", ("nominal", "robust"))))
+    sc = _scenario(
+        "fig8",
+        seeds=(0, 1),
+        limits=Limits(r_max_bps_hz=0.5),
+        sweep=(
+            ("eavesdroppers.error_radius_m", (0.0, 100.0, 200.0)),
+            ("robust.design", ("nominal", "robust")),
+        ),
+    )
 
     def make(case):
         radius = max(r.error_radius_m for r in case.scenario.eavesdroppers)
@@ -205,20 +325,31 @@ def build_fig8(parent: Path) -> Path:
         result = synthetic_case(case, tx_w=2.7 - (0.0025 * radius if robust else 0.0), d_scale=3.0)
         x = radius / 200.0
         result.case.update(
-            robust_design=robust, n_eavesdroppers=1, n_protected=17 if robust and radius > 0 else 1,
+            robust_design=robust,
+            n_eavesdroppers=1,
+            n_protected=17 if robust and radius > 0 else 1,
             mean_secrecy_worst_bps_hz=9.5 - (2.3 if robust else 3.5) * x + 0.1 * case.seed,
             mean_secrecy_true_bps_hz=9.5 - (2.0 if robust else 0.8) * x - 0.2 * case.seed * x,
             eve_outage_fraction=0.0 if robust or radius == 0 else min(1.0, 0.4 + x),
-            mean_eve_rate_worst_bps_hz=0.45 if robust else 0.45 + 2 * x, mean_eve_rate_true_bps_hz=0.3,
-            max_eve_gap_bps_hz=0.004 if robust else 3 * x)
+            mean_eve_rate_worst_bps_hz=0.45 if robust else 0.45 + 2 * x,
+            mean_eve_rate_true_bps_hz=0.3,
+            max_eve_gap_bps_hz=0.004 if robust else 3 * x,
+        )
         return result
 
     return write_store(parent, sc, make)
 
 
-BUILDERS = {"fig2": build_fig2, "fig3": build_fig3, "fig4": build_fig4,
-            "fig5": build_fig5, "fig6": build_fig6, "fig7": build_fig7, "fig8": build_fig8,
-            "fig9": build_fig9}
+BUILDERS = {
+    "fig2": build_fig2,
+    "fig3": build_fig3,
+    "fig4": build_fig4,
+    "fig5": build_fig5,
+    "fig6": build_fig6,
+    "fig7": build_fig7,
+    "fig8": build_fig8,
+    "fig9": build_fig9,
+}
 
 
 def build_all(parent: Path, figures=tuple(BUILDERS)) -> dict[str, Path]:

@@ -10,8 +10,12 @@ from uavsec_cli import store
 from uavsec_cli.records import TABLES
 
 # Measured times and memory differ from run to run; everything else must match exactly.
-TIMING = {"cases": ["wall_s", "solver_s", "peak_rss_mb"], "slots": ["step_wall_s", "solver_s"],
-          "users": [], "iterations": ["solver_s"]}
+TIMING = {
+    "cases": ["wall_s", "solver_s", "peak_rss_mb"],
+    "slots": ["step_wall_s", "solver_s"],
+    "users": [],
+    "iterations": ["solver_s"],
+}
 
 
 def assert_same_tables(a: Path, b: Path) -> None:

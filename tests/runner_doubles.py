@@ -50,42 +50,107 @@ def fake_case(case: Case, on_slot=None) -> CaseResult:
     for i in range(n_slots):
         slots.append(_slot_row(rng, i))
         for k in range(N_USERS):
-            users.append({"slot": i, "user": k, "rate_bps_hz": float(rng.random()),
-                          "eve_rate_bps_hz": float(rng.random()), "secrecy_bps_hz": float(rng.random()),
-                          "rank1_gap": float(rng.random())})
+            users.append(
+                {
+                    "slot": i,
+                    "user": k,
+                    "rate_bps_hz": float(rng.random()),
+                    "eve_rate_bps_hz": float(rng.random()),
+                    "secrecy_bps_hz": float(rng.random()),
+                    "rank1_gap": float(rng.random()),
+                }
+            )
         for it in range(2):
             for stage in STAGES:
-                iterations.append({"slot": i, "iteration": it, "stage": stage,
-                                   "objective": float(rng.random()), "violation": 0.0,
-                                   "penalized_objective": float(rng.random()), "solver_s": 0.01,
-                                   "status": "optimal"})
+                iterations.append(
+                    {
+                        "slot": i,
+                        "iteration": it,
+                        "stage": stage,
+                        "objective": float(rng.random()),
+                        "violation": 0.0,
+                        "penalized_objective": float(rng.random()),
+                        "solver_s": 0.01,
+                        "status": "optimal",
+                    }
+                )
         if on_slot is not None:
             on_slot(i, n_slots)
-    row = {"case_id": case.case_id, "method": case.method, "seed": case.seed, "status": "ok",
-           "n_slots": n_slots, "reached_goal": case.seed % 2 == 0,
-           "final_distance_m": float(rng.random() * 100), "mean_secrecy_bps_hz": float(rng.random()),
-           "mean_total_power_w": 500.0 + float(rng.random()), "mean_transmit_power_w": float(rng.random()),
-           "energy_j": 1e4 * float(rng.random()), "wall_s": 0.0, "solver_s": 0.5,
-           # eavesdropper columns: fixed values (no draws, so the other columns keep theirs)
-           "robust_design": case.seed % 2 == 1, "n_eavesdroppers": 1, "n_protected": 1 + 16 * (case.seed % 2),
-           "eve_true_x_m": [1500.0 + case.seed], "eve_true_y_m": [250.0], "mean_secrecy_true_bps_hz": 1.5,
-           "mean_eve_rate_true_bps_hz": 0.25, "mean_secrecy_worst_bps_hz": 1.25, "mean_eve_rate_worst_bps_hz": 0.5,
-           "eve_outage_fraction": 0.0, "max_eve_gap_bps_hz": 0.0,
-           **dict(case.swept)}
+    row = {
+        "case_id": case.case_id,
+        "method": case.method,
+        "seed": case.seed,
+        "status": "ok",
+        "n_slots": n_slots,
+        "reached_goal": case.seed % 2 == 0,
+        "final_distance_m": float(rng.random() * 100),
+        "mean_secrecy_bps_hz": float(rng.random()),
+        "mean_total_power_w": 500.0 + float(rng.random()),
+        "mean_transmit_power_w": float(rng.random()),
+        "energy_j": 1e4 * float(rng.random()),
+        "wall_s": 0.0,
+        "solver_s": 0.5,
+        # eavesdropper columns: fixed values (no draws, so the other columns keep theirs)
+        "robust_design": case.seed % 2 == 1,
+        "n_eavesdroppers": 1,
+        "n_protected": 1 + 16 * (case.seed % 2),
+        "eve_true_x_m": [1500.0 + case.seed],
+        "eve_true_y_m": [250.0],
+        "mean_secrecy_true_bps_hz": 1.5,
+        "mean_eve_rate_true_bps_hz": 0.25,
+        "mean_secrecy_worst_bps_hz": 1.25,
+        "mean_eve_rate_worst_bps_hz": 0.5,
+        "eve_outage_fraction": 0.0,
+        "max_eve_gap_bps_hz": 0.0,
+        **dict(case.swept),
+    }
     return CaseResult(row, slots, users, iterations, log="")
 
 
 def _slot_row(rng: np.random.Generator, i: int) -> dict:
     """One ``slots`` row (without case_id: the store fills it in)."""
-    row = {name: float(rng.random()) for name in (
-        "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "dx_m", "dy_m", "dz_m",
-        "dist_to_goal_m", "p_fly_w", "p_tx_w", "p_an_w", "p_total_w", "secrecy_sum_bps_hz",
-        "max_violation", "step_wall_s", "solver_s")}
-    row.update(eve_rate_design_bps_hz=0.5, eve_rate_true_bps_hz=0.25 + 0.01 * i, eve_rate_true_each_bps_hz=[0.25 + 0.01 * i],
-               secrecy_true_bps_hz=1.5, eve_rate_worst_bps_hz=0.5, secrecy_worst_bps_hz=1.25, eve_outage=False)
-    row.update(slot=i, t_s=10.0 * i, feasible=True, inner_iterations=2,
-               w_re=rng.random(N_USERS * N_ANTENNAS), w_im=rng.random(N_USERS * N_ANTENNAS).tolist(),
-               m_re=rng.random(N_ANTENNAS), m_im=[0.0] * N_ANTENNAS)
+    row = {
+        name: float(rng.random())
+        for name in (
+            "x_m",
+            "y_m",
+            "z_m",
+            "vx_mps",
+            "vy_mps",
+            "vz_mps",
+            "dx_m",
+            "dy_m",
+            "dz_m",
+            "dist_to_goal_m",
+            "p_fly_w",
+            "p_tx_w",
+            "p_an_w",
+            "p_total_w",
+            "secrecy_sum_bps_hz",
+            "max_violation",
+            "step_wall_s",
+            "solver_s",
+        )
+    }
+    row.update(
+        eve_rate_design_bps_hz=0.5,
+        eve_rate_true_bps_hz=0.25 + 0.01 * i,
+        eve_rate_true_each_bps_hz=[0.25 + 0.01 * i],
+        secrecy_true_bps_hz=1.5,
+        eve_rate_worst_bps_hz=0.5,
+        secrecy_worst_bps_hz=1.25,
+        eve_outage=False,
+    )
+    row.update(
+        slot=i,
+        t_s=10.0 * i,
+        feasible=True,
+        inner_iterations=2,
+        w_re=rng.random(N_USERS * N_ANTENNAS),
+        w_im=rng.random(N_USERS * N_ANTENNAS).tolist(),
+        m_re=rng.random(N_ANTENNAS),
+        m_im=[0.0] * N_ANTENNAS,
+    )
     return row
 
 

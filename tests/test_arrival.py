@@ -18,10 +18,25 @@ from hypothesis import strategies as st
 from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.model.power import (PropulsionParams, hover_power, induced_y, power_upper_bound,
-                                    power_upper_bound_slack, propulsion_power, slack_bound_y)
+from uavsec_cli.model.power import (
+    PropulsionParams,
+    hover_power,
+    induced_y,
+    power_upper_bound,
+    power_upper_bound_slack,
+    propulsion_power,
+    slack_bound_y,
+)
 from uavsec_cli.scenario import expand_cases
-from uavsec_cli.scenario.schema import MPC, Disturbance, Eavesdropper, Scenario, Solver, User, Weights
+from uavsec_cli.scenario.schema import (
+    MPC,
+    Disturbance,
+    Eavesdropper,
+    Scenario,
+    Solver,
+    User,
+    Weights,
+)
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
 PARAMS = PropulsionParams()
@@ -48,7 +63,8 @@ def test_slack_bound_is_above_the_power_at_every_velocity(v, v_n, clipped):
 def test_slack_bound_is_exact_at_the_expansion_point(v_n):
     v_n = np.array(v_n)
     assert float(power_upper_bound_slack(v_n, v_n, PARAMS)) == pytest.approx(
-        float(propulsion_power(v_n, PARAMS)), rel=1e-10, abs=1e-9)
+        float(propulsion_power(v_n, PARAMS)), rel=1e-10, abs=1e-9
+    )
 
 
 def test_slack_bound_on_many_random_pairs_and_where_the_tangent_fails():
@@ -67,9 +83,12 @@ def test_induced_y_solves_its_quartic_and_gives_hover_power():
     vh_sq = np.linspace(0.0, 120.0**2, 50)
     y = induced_y(vh_sq, PARAMS.hover_speed)
     np.testing.assert_allclose(y**-2, y**2 + vh_sq / PARAMS.hover_speed**2, rtol=1e-12)
-    assert float(PARAMS.induced_coeff / (np.sqrt(2.0) * PARAMS.hover_speed) * induced_y(0.0, 4.0)) \
-        == pytest.approx(hover_power(PARAMS))
-    y_root = slack_bound_y(np.array([[3.0, 4.0, 0.0]]), np.array([[3.0, 4.0, 0.0]]), PARAMS.hover_speed)
+    assert float(
+        PARAMS.induced_coeff / (np.sqrt(2.0) * PARAMS.hover_speed) * induced_y(0.0, 4.0)
+    ) == pytest.approx(hover_power(PARAMS))
+    y_root = slack_bound_y(
+        np.array([[3.0, 4.0, 0.0]]), np.array([[3.0, 4.0, 0.0]]), PARAMS.hover_speed
+    )
     assert float(y_root[0]) == pytest.approx(float(induced_y(25.0, PARAMS.hover_speed)), rel=1e-12)
 
 
@@ -105,8 +124,11 @@ def test_p4_slack_parameters_match_the_numpy_bound(descent):
         above = p["y2n"].value * mid + c - mid**-2.0 >= 0
         hi, lo = np.where(above, mid, hi), np.where(above, lo, mid)
     climb = np.maximum(u[:, 2], 0.0) if descent == "clipped" else u[:, 2]
-    fly = (p["c_ind"].value * hi + p["c_climb"].value * climb
-           + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3) * d.hover_power_w
+    fly = (
+        p["c_ind"].value * hi
+        + p["c_climb"].value * climb
+        + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3
+    ) * d.hover_power_w
     np.testing.assert_allclose(fly, power_upper_bound_slack(v, it.v, d.propulsion), rtol=1e-9)
     assert np.all(fly >= propulsion_power(v, d.propulsion) - 1e-9)
 
@@ -124,19 +146,32 @@ def reproduced_scenario(method: str) -> Scenario:
     """A short flight with a 150 m descent and a gaussian disturbance; it arrives in 4 slots."""
     base = Scenario()
     return dataclasses.replace(
-        base, name="repro", seeds=(3,), users=(User((500.0, 200.0)), User((1100.0, -150.0))),
+        base,
+        name="repro",
+        seeds=(3,),
+        users=(User((500.0, 200.0)), User((1100.0, -150.0))),
         eavesdropper=Eavesdropper((800.0, 120.0)),
         uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, 750.0), goal_m=(1500.0, 200.0, 600.0)),
         mpc=dataclasses.replace(base.mpc, horizon=3, inner_iterations=2, max_slots=8, **OLD_P4),
-        disturbance=Disturbance(model="gaussian", std_m=4.0), solver=Solver(method=method))
+        disturbance=Disturbance(model="gaussian", std_m=4.0),
+        solver=Solver(method=method),
+    )
 
 
 # Stored from the code before mpc.p4_slack_scale and mpc.power_bound existed (commit 940b20e).
 BEFORE = {
-    "sdp": dict(secrecy=36.439071018257934, fly=3000.639793427416, final=13.397103269749067,
-                x=[0.0, 372.6993849694913, 916.8479269608002, 1293.9158486460806]),
-    "vector": dict(secrecy=37.10480673053452, fly=3086.880650405307, final=13.397105476111197,
-                   x=[0.0, 417.5331089337547, 952.1712513419483, 1325.3810477934917]),
+    "sdp": dict(
+        secrecy=36.439071018257934,
+        fly=3000.639793427416,
+        final=13.397103269749067,
+        x=[0.0, 372.6993849694913, 916.8479269608002, 1293.9158486460806],
+    ),
+    "vector": dict(
+        secrecy=37.10480673053452,
+        fly=3086.880650405307,
+        final=13.397105476111197,
+        x=[0.0, 417.5331089337547, 952.1712513419483, 1325.3810477934917],
+    ),
 }
 
 
@@ -170,20 +205,31 @@ def weave_scenario(kind: str, **mpc) -> Scenario:
         uav = dataclasses.replace(base.uav, start_m=(0.0, 0.0, 880.0), goal_m=(1800.0, 0.0, 520.0))
         weights, tol = Weights(secrecy=0.0, flight_power=0.1), 30.0
     return dataclasses.replace(
-        base, name=kind, users=users, eavesdropper=Eavesdropper((1000.0, 250.0)), uav=uav, weights=weights,
-        mpc=dataclasses.replace(base.mpc, horizon=3, inner_iterations=2, max_slots=30,
-                                goal_tolerance_m=tol, **mpc))
+        base,
+        name=kind,
+        users=users,
+        eavesdropper=Eavesdropper((1000.0, 250.0)),
+        uav=uav,
+        weights=weights,
+        mpc=dataclasses.replace(
+            base.mpc, horizon=3, inner_iterations=2, max_slots=30, goal_tolerance_m=tol, **mpc
+        ),
+    )
 
 
 def diagonal_climb(**mpc) -> Scenario:
     """The issue's new-user flight: 4.5 km diagonal, a 150 m climb, 3 users, eavesdropper beside the path."""
     base = Scenario()
     return dataclasses.replace(
-        base, name="diagonal",
+        base,
+        name="diagonal",
         users=(User((900.0, 900.0)), User((2000.0, 1300.0)), User((3000.0, 2400.0))),
         eavesdropper=Eavesdropper((1700.0, 1450.0)),
-        uav=dataclasses.replace(base.uav, start_m=(0.0, 0.0, 600.0), goal_m=(3600.0, 2700.0, 750.0)),
-        mpc=dataclasses.replace(base.mpc, goal_tolerance_m=25.0, max_slots=60, **mpc))
+        uav=dataclasses.replace(
+            base.uav, start_m=(0.0, 0.0, 600.0), goal_m=(3600.0, 2700.0, 750.0)
+        ),
+        mpc=dataclasses.replace(base.mpc, goal_tolerance_m=25.0, max_slots=60, **mpc),
+    )
 
 
 def flown(sc: Scenario) -> dict:

@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from uavsec_cli.control import alternating
-from uavsec_cli.control.alternating import SlotChunks, bcd_subproblems, chunk_starts, subproblems_for
+from uavsec_cli.control.alternating import (
+    SlotChunks,
+    bcd_subproblems,
+    chunk_starts,
+    subproblems_for,
+)
 from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.flight import plan_bcd
 from uavsec_cli.control.initial import initial_iterate
@@ -32,8 +37,9 @@ def test_chunks_cover_every_slot_once_the_last_one_ending_at_the_end():
 @pytest.fixture(scope="module")
 def data():
     base = load_scenario(SCENARIO)
-    case = expand_cases(dataclasses.replace(base, methods=("bcd",),
-                                            bcd=dataclasses.replace(base.bcd, slots=SLOTS)))[0]
+    case = expand_cases(
+        dataclasses.replace(base, methods=("bcd",), bcd=dataclasses.replace(base.bcd, slots=SLOTS))
+    )[0]
     return case_data(case.scenario)
 
 
@@ -47,7 +53,9 @@ def test_one_chunked_solve_equals_the_joint_one(data, part):
     assert sa.ok and sb.ok
     field = "W" if part == "beamforming" else "M"
     scale = np.max(np.abs(getattr(a, field)))
-    np.testing.assert_allclose(getattr(b, field), getattr(a, field), atol=2e-3 * scale)  # weakly determined directions; the objective decides
+    np.testing.assert_allclose(
+        getattr(b, field), getattr(a, field), atol=2e-3 * scale
+    )  # weakly determined directions; the objective decides
     assert evaluate(b, data).penalized == pytest.approx(evaluate(a, data).penalized, rel=1e-5)
     assert not np.allclose(getattr(a, field), getattr(it, field))  # the solve moved the point
 
@@ -60,7 +68,11 @@ def test_a_bcd_plan_with_chunked_p5_p6_is_the_joint_plan(data, monkeypatch):
     chunked = plan_bcd(data, problems, SLOTS)
     assert len(chunked) == len(joint)
     q = np.array([s.q for s in joint])
-    np.testing.assert_allclose(np.array([s.q for s in chunked]), q, atol=1.0)  # [m], of a 1.5 km flight
-    np.testing.assert_allclose(np.array([s.v for s in chunked]), np.array([s.v for s in joint]), atol=0.1)
+    np.testing.assert_allclose(
+        np.array([s.q for s in chunked]), q, atol=1.0
+    )  # [m], of a 1.5 km flight
+    np.testing.assert_allclose(
+        np.array([s.v for s in chunked]), np.array([s.v for s in joint]), atol=0.1
+    )
     phi = [s.iterations[-1]["penalized_objective"] for s in (joint[0], chunked[0])]
     assert phi[1] == pytest.approx(phi[0], rel=1e-4)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from bound_settings import BASE, FAST, STEPS, VARIANT
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
@@ -24,8 +25,6 @@ from uavsec_cli.model.rates import rates_matrices
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
-
-from bound_settings import BASE, FAST, STEPS, VARIANT
 
 KM = 1000.0
 
@@ -69,7 +68,9 @@ def perturbed_iterate(s: Setup, seed: int):
     K, N, H = d.K, d.N, s.H
     for j in range(H):
         for k in range(K):
-            it.W[j, k] = rng.uniform(0.2, 1.0) * it.W[j, k] + random_psd(rng, N, rng.uniform(0.01, 0.5))
+            it.W[j, k] = rng.uniform(0.2, 1.0) * it.W[j, k] + random_psd(
+                rng, N, rng.uniform(0.01, 0.5)
+            )
         it.M[j] = rng.uniform(0.2, 1.0) * it.M[j] + random_psd(rng, N, rng.uniform(0.01, 0.5))
         tot = np.real(np.trace(it.W[j], axis1=-2, axis2=-1)).sum() + np.real(np.trace(it.M[j]))
         cap = 0.9 * d.p_tx_max_w
@@ -126,8 +127,9 @@ def check_p5_aux_consistent(s: Setup, it, W):
     """The code's traces Z[j][r] equal [Tr(H_jk W_jr)]_k ++ [Tr(G_j W_jr)] from the model."""
     for j in range(s.H):
         for r in range(s.data.K):
-            np.testing.assert_allclose(s.p5.Z[j][r].value, traces(s.data, it.q[j], W[j, r]),
-                                       rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(
+                s.p5.Z[j][r].value, traces(s.data, it.q[j], W[j, r]), rtol=1e-9, atol=1e-9
+            )
 
 
 @FAST
@@ -138,8 +140,15 @@ def test_p5_bounds_hold_and_are_tight(setup, seed, t, scale):
     s.p5._set(it, d)
     rng = np.random.default_rng(seed + 1)
     # evaluation point: a mix of W^n and a random PSD matrix of a few watts
-    W = np.array([[t * it.W[j, k] + (1 - t) * random_psd(rng, d.N, scale * rng.uniform(0.1, 1.0))
-                   for k in range(d.K)] for j in range(s.H)])
+    W = np.array(
+        [
+            [
+                t * it.W[j, k] + (1 - t) * random_psd(rng, d.N, scale * rng.uniform(0.1, 1.0))
+                for k in range(d.K)
+            ]
+            for j in range(s.H)
+        ]
+    )
     assign_p5(s, it, W)
     check_p5_aux_consistent(s, it, W)
     for j in range(s.H):
@@ -182,11 +191,14 @@ def test_rank_one_dc_term(setup, seed):
                 assert code == pytest.approx(d.rank1_penalty * lin, rel=1e-9, abs=1e-14)
             Wn = it.W[j, k]
             assert np.real(np.trace(Wn)) - np.linalg.eigvalsh(Wn)[-1] == pytest.approx(
-                np.real(np.trace(Wn) - np.conj(u[j, k]) @ Wn @ u[j, k]), abs=1e-10)
+                np.real(np.trace(Wn) - np.conj(u[j, k]) @ Wn @ u[j, k]), abs=1e-10
+            )
         Mn = it.M[j]
         s.p6.load_point(it.M)
         code = float(s.p6.rank_lin[j].value)
-        assert code == pytest.approx(d.rank1_penalty * np.linalg.eigvalsh(Mn)[-1], rel=1e-9, abs=1e-14)
+        assert code == pytest.approx(
+            d.rank1_penalty * np.linalg.eigvalsh(Mn)[-1], rel=1e-9, abs=1e-14
+        )
 
 
 # ---------------------------------------------------------------- P6.1
@@ -196,7 +208,9 @@ def assign_p6(s: Setup, it, M):
     """Load M into P6.1's variables and check the code's traces against the model."""
     s.p6.load_point(np.array([herm(M[j]) for j in range(s.H)]))
     for j in range(s.H):
-        np.testing.assert_allclose(s.p6.Z[j].value, traces(s.data, it.q[j], M[j]), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            s.p6.Z[j].value, traces(s.data, it.q[j], M[j]), rtol=1e-9, atol=1e-9
+        )
 
 
 @FAST
@@ -206,8 +220,12 @@ def test_p6_bounds_hold_and_are_tight(setup, seed, t, scale):
     it = perturbed_iterate(s, seed)
     s.p6._set(it, d)
     rng = np.random.default_rng(seed + 2)
-    M = np.array([t * it.M[j] + (1 - t) * random_psd(rng, d.N, scale * rng.uniform(0.0, 1.0))
-                  for j in range(s.H)])
+    M = np.array(
+        [
+            t * it.M[j] + (1 - t) * random_psd(rng, d.N, scale * rng.uniform(0.0, 1.0))
+            for j in range(s.H)
+        ]
+    )
     assign_p6(s, it, M)
     for j in range(s.H):
         R, C = exact(d, it.q[j], it.W[j], M[j])
@@ -243,10 +261,11 @@ def assign_p4(s: Setup, it, x_km):
     """pos = x (km); s_u, s_e at their largest feasible values ln L(x). Returns False if L(x) <= 0."""
     d, S = s.data, s.H - 1
     users, eve = d.users / KM, d.eve / KM
-    pos = np.vstack([x_km, it.q[S + 1:S + 2] / KM])  # the last position carries no rate term
-    xn = it.q[1:S + 1] / KM
-    Lu = (np.sum((xn[:, None] - users[None]) ** 2, axis=-1)
-          + 2.0 * np.sum((xn[:, None] - users[None]) * (x_km[:, None] - xn[:, None]), axis=-1))
+    pos = np.vstack([x_km, it.q[S + 1 : S + 2] / KM])  # the last position carries no rate term
+    xn = it.q[1 : S + 1] / KM
+    Lu = np.sum((xn[:, None] - users[None]) ** 2, axis=-1) + 2.0 * np.sum(
+        (xn[:, None] - users[None]) * (x_km[:, None] - xn[:, None]), axis=-1
+    )
     Le = np.sum((xn - eve) ** 2, axis=-1) + 2.0 * np.sum((xn - eve) * (x_km - xn), axis=-1)
     if np.any(Lu <= 0) or np.any(Le <= 0):
         return False
@@ -256,7 +275,9 @@ def assign_p4(s: Setup, it, x_km):
     # the code's log constraints s <= ln L(x) are active at these values
     p = s.p4.par
     for j in range(S):
-        assert cp.log(p["Lc_e"][j] @ s.p4.pos[j] + p["L0_e"][j]).value == pytest.approx(np.log(Le[j]), abs=1e-9)
+        assert cp.log(p["Lc_e"][j] @ s.p4.pos[j] + p["L0_e"][j]).value == pytest.approx(
+            np.log(Le[j]), abs=1e-9
+        )
         for k in range(d.K):
             got = cp.log(p["Lc_u"][j * d.K + k] @ s.p4.pos[j] + p["L0_u"][j, k]).value
             assert got == pytest.approx(np.log(Lu[j, k]), abs=1e-9)
@@ -272,7 +293,7 @@ def test_p4_bounds_hold_and_are_tight(setup, seed, radius):
     s.p4.v_prev = d.v_initial
     s.p4._set(it, d)
     rng = np.random.default_rng(seed + 3)
-    xn = it.q[1:S + 1] / KM
+    xn = it.q[1 : S + 1] / KM
     x = xn + radius * rng.uniform(-1.0, 1.0, xn.shape)  # km
     assume(assign_p4(s, it, x))
     for j in range(S):
@@ -357,7 +378,10 @@ def test_p4_fly_epigraph_parameters_match_power_upper_bound(setup, seed):
     ub = power_upper_bound(v, it.v, d.propulsion)
     ok = tau > 0  # elsewhere no tau is feasible, and the model's bound is +inf
     assert np.all(np.isinf(ub[~ok]))
-    fly = (p["c_ind"].value * np.abs(tau) ** -0.5 + p["c_climb"].value * u[:, 2]
-           + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3) * d.hover_power_w
+    fly = (
+        p["c_ind"].value * np.abs(tau) ** -0.5
+        + p["c_climb"].value * u[:, 2]
+        + p["c_drag"].value * np.linalg.norm(u[:, :2], axis=1) ** 3
+    ) * d.hover_power_w
     np.testing.assert_allclose(fly[ok], ub[ok], rtol=1e-10)
     assert np.all(fly[ok] >= propulsion_power(v, d.propulsion)[ok] - 1e-9)

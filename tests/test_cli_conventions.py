@@ -67,7 +67,8 @@ def fake_controller(monkeypatch):
     monkeypatch.setattr(cli_run, "load_case_fn", lambda: doubles.fake_case)
 
 
-# --------------------------------------------------------------------------- version, completion, help
+# --------------------------------------------------------------------------- version, completion,
+# help
 
 
 def test_version_prints_the_installed_version():
@@ -139,9 +140,22 @@ def test_show_rejects_an_unknown_format(stored):
 
 def test_set_overrides_keys_and_is_recorded(tmp_path, scenario_file, fake_controller):
     out = tmp_path / "results"
-    result = invoke("run", scenario_file, "--out", out, "--workers", 1,
-                    "--set", "mpc.horizon=4", "--set", "disturbance.model=gaussian",
-                    "--set", "disturbance.std_m=2.5", "--set", "seeds=[3]")
+    result = invoke(
+        "run",
+        scenario_file,
+        "--out",
+        out,
+        "--workers",
+        1,
+        "--set",
+        "mpc.horizon=4",
+        "--set",
+        "disturbance.model=gaussian",
+        "--set",
+        "disturbance.std_m=2.5",
+        "--set",
+        "seeds=[3]",
+    )
     assert result.exit_code == 0, result.output
     text = (out / "small" / "scenario.toml").read_text()
     assert "--set mpc.horizon=4" in text  # the header comment names the overrides
@@ -157,20 +171,34 @@ def test_set_overrides_keys_and_is_recorded(tmp_path, scenario_file, fake_contro
 
 def test_set_can_replace_a_sweep_axis(tmp_path, scenario_file, fake_controller):
     out = tmp_path / "results"
-    result = invoke("run", scenario_file, "--out", out, "--workers", 1,
-                    "--set", "sweep.limits.r_max_bps_hz=[0.25]")
+    result = invoke(
+        "run",
+        scenario_file,
+        "--out",
+        out,
+        "--workers",
+        1,
+        "--set",
+        "sweep.limits.r_max_bps_hz=[0.25]",
+    )
     assert result.exit_code == 0, result.output
     assert tomllib.loads((out / "small" / "scenario.toml").read_text())["sweep"] == {
-        "limits.r_max_bps_hz": [0.25]}
+        "limits.r_max_bps_hz": [0.25]
+    }
     assert len(store.completed_case_ids(out / "small")) == 2
 
 
-@pytest.mark.parametrize("assignment, named", [
-    ("mpc.horizn=3", "mpc.horizn"),
-    ("nosuchtable.key=1", "nosuchtable.key"),
-    ("sweep.mpc.horizn=[1, 2]", "mpc.horizn"),
-])
-def test_set_with_an_unknown_key_exits_2_naming_it(tmp_path, scenario_file, fake_controller, assignment, named):
+@pytest.mark.parametrize(
+    "assignment, named",
+    [
+        ("mpc.horizn=3", "mpc.horizn"),
+        ("nosuchtable.key=1", "nosuchtable.key"),
+        ("sweep.mpc.horizn=[1, 2]", "mpc.horizn"),
+    ],
+)
+def test_set_with_an_unknown_key_exits_2_naming_it(
+    tmp_path, scenario_file, fake_controller, assignment, named
+):
     out = tmp_path / "results"
     result = invoke("run", scenario_file, "--out", out, "--set", assignment)
     assert result.exit_code == 2
@@ -179,7 +207,9 @@ def test_set_with_an_unknown_key_exits_2_naming_it(tmp_path, scenario_file, fake
     assert not out.exists()
 
 
-def test_set_with_a_bad_value_exits_2_naming_file_key_and_override(tmp_path, scenario_file, fake_controller):
+def test_set_with_a_bad_value_exits_2_naming_file_key_and_override(
+    tmp_path, scenario_file, fake_controller
+):
     result = invoke("run", scenario_file, "--out", tmp_path / "r", "--set", "mpc.horizon=0")
     assert result.exit_code == 2
     assert str(scenario_file) in result.stderr and "--set mpc.horizon=0" in result.stderr

@@ -76,7 +76,9 @@ def test_run_stores_results_and_prints_a_summary(tmp_path, scenario_file, use_ca
     assert re.fullmatch(HALF_ARRIVED, summary_line(result)), summary_line(result)
     again = invoke("run", scenario_file, "--out", out, "--workers", workers)
     assert again.exit_code == 0
-    assert re.fullmatch(HALF_ARRIVED + r" \(4 marked \* were stored by an earlier run\)", summary_line(again))
+    assert re.fullmatch(
+        HALF_ARRIVED + r" \(4 marked \* were stored by an earlier run\)", summary_line(again)
+    )
 
 
 def test_bad_scenario_exits_2_and_writes_nothing(tmp_path, use_case_fn):
@@ -114,7 +116,10 @@ def test_locked_folder_exits_2(tmp_path, scenario_file, use_case_fn):
     with store.locked(out / "small", str(out / "small")):
         result = invoke("run", scenario_file, "--out", out)
     assert result.exit_code == 2
-    assert result.stderr == f"error: {out / 'small'} is in use by another uavsec run (pid {os.getpid()})\n"
+    assert (
+        result.stderr
+        == f"error: {out / 'small'} is in use by another uavsec run (pid {os.getpid()})\n"
+    )
 
 
 def test_ctrl_c_exits_130_and_keeps_finished_cases(tmp_path, scenario_file, use_case_fn):
@@ -126,7 +131,9 @@ def test_ctrl_c_exits_130_and_keeps_finished_cases(tmp_path, scenario_file, use_
     assert len(store.completed_case_ids(out / "small")) == 1
 
 
-def test_internal_failure_exits_1_with_a_logged_traceback(tmp_path, scenario_file, use_case_fn, monkeypatch):
+def test_internal_failure_exits_1_with_a_logged_traceback(
+    tmp_path, scenario_file, use_case_fn, monkeypatch
+):
     def broken(*args, **kwargs):
         raise RuntimeError("store exploded")
 
@@ -144,7 +151,9 @@ def test_failed_cases_are_flagged(tmp_path, scenario_file, use_case_fn):
     result = invoke("run", scenario_file, "--out", tmp_path / "results", "--workers", 1)
     assert result.exit_code == 0
     assert "failed" in result.stdout
-    assert summary_line(result) == "4 cases: 2 ok and arrived, 2 failed"  # the double fails odd seeds
+    assert (
+        summary_line(result) == "4 cases: 2 ok and arrived, 2 failed"
+    )  # the double fails odd seeds
 
 
 def test_show_prints_the_cases_table(tmp_path, scenario_file, use_case_fn):
@@ -167,15 +176,33 @@ def test_show_rejects_a_non_results_folder(tmp_path, make):
     assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
 
 
-@pytest.mark.parametrize("rows, line", [
-    ([("ok", True, 3.0)] * 3 + [("ok", False, 161.2)], "4 cases: 3 ok and arrived, 1 ok but did not arrive (161 m)"),
-    ([("ok", False, 47.0), ("ok", False, 187.4), ("infeasible", True, 1.0), ("failed", False, 900.0)],
-     "4 cases: 2 ok but did not arrive (47–187 m), 1 infeasible and arrived, 1 failed"),
-    ([("infeasible", False, 80.0)], "1 case: 1 infeasible and did not arrive (80 m)"),
-    ([], "0 cases"),
-])
+@pytest.mark.parametrize(
+    "rows, line",
+    [
+        (
+            [("ok", True, 3.0)] * 3 + [("ok", False, 161.2)],
+            "4 cases: 3 ok and arrived, 1 ok but did not arrive (161 m)",
+        ),
+        (
+            [
+                ("ok", False, 47.0),
+                ("ok", False, 187.4),
+                ("infeasible", True, 1.0),
+                ("failed", False, 900.0),
+            ],
+            "4 cases: 2 ok but did not arrive (47–187 m), 1 infeasible and arrived, 1 failed",
+        ),
+        ([("infeasible", False, 80.0)], "1 case: 1 infeasible and did not arrive (80 m)"),
+        ([], "0 cases"),
+    ],
+)
 def test_summary_line_reports_arrival_beside_the_status(rows, line):
-    assert cli_run.status_counts([dict(status=s, reached_goal=a, final_distance_m=d) for s, a, d in rows]) == line
+    assert (
+        cli_run.status_counts(
+            [dict(status=s, reached_goal=a, final_distance_m=d) for s, a, d in rows]
+        )
+        == line
+    )
 
 
 def test_run_and_show_report_a_flight_that_did_not_arrive(tmp_path, scenario_file, use_case_fn):
@@ -188,7 +215,9 @@ def test_run_and_show_report_a_flight_that_did_not_arrive(tmp_path, scenario_fil
         assert "ok but did not arrive" in summary_line(result)
     cases = store.read_table(out / "small", "cases")
     missed = cases[~cases.reached_goal].final_distance_m
-    assert f"{missed.min():.0f}" in summary_line(shown) and f"{missed.max():.0f}" in summary_line(shown)
+    assert f"{missed.min():.0f}" in summary_line(shown) and f"{missed.max():.0f}" in summary_line(
+        shown
+    )
     header = "".join(ran.stdout.splitlines()[:6])
     assert "arrived" in header
 
@@ -196,7 +225,9 @@ def test_run_and_show_report_a_flight_that_did_not_arrive(tmp_path, scenario_fil
 @pytest.mark.parametrize("value", ["0", "-1", "nan"])
 def test_max_memory_must_be_a_positive_number_of_gb(tmp_path, scenario_file, use_case_fn, value):
     result = invoke("run", scenario_file, "--out", tmp_path / "r", "--max-memory", value)
-    assert result.exit_code == 2 and "--max-memory: must be a positive number of GB" in result.stderr
+    assert (
+        result.exit_code == 2 and "--max-memory: must be a positive number of GB" in result.stderr
+    )
     assert not (tmp_path / "r").exists()
 
 

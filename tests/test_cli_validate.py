@@ -36,7 +36,7 @@ position_m = [900, 250]
 
 # (id, scenario text, key the message must name, a piece of the reason)
 BAD_INPUTS = [
-    ("typo-top", '[limit]\nslot_s = 1', "limit", 'did you mean "limits"'),
+    ("typo-top", "[limit]\nslot_s = 1", "limit", 'did you mean "limits"'),
     ("typo-table", "[uav]\nantenas = 3", "uav.antenas", 'did you mean "antennas"'),
     ("typo-user", "[[users]]\nposition = [1, 2]", "users[0].position", 'did you mean "position_m"'),
     ("bool-as-int", "[mpc]\nhorizon = true", "mpc.horizon", "must be an integer"),
@@ -44,7 +44,12 @@ BAD_INPUTS = [
     ("string-as-number", '[limits]\nslot_s = "10"', "limits.slot_s", "must be a number"),
     ("bool-as-number", "[limits]\nslot_s = true", "limits.slot_s", "must be a number"),
     ("int-as-bool", "[solver]\nreuse = 1", "solver.reuse", "must be true or false"),
-    ("number-as-string", "[weights]\ndistance_form = 1", "weights.distance_form", "must be a string"),
+    (
+        "number-as-string",
+        "[weights]\ndistance_form = 1",
+        "weights.distance_form",
+        "must be a string",
+    ),
     ("scalar-as-table", "uav = 3", "uav", "must be a table"),
     ("horizon-zero", "[mpc]\nhorizon = 0", "mpc.horizon", ">= 1"),
     ("horizon-negative", "[mpc]\nhorizon = -3", "mpc.horizon", ">= 1"),
@@ -68,25 +73,60 @@ BAD_INPUTS = [
     ("r-min", "[limits]\nr_min_bps_hz = -0.5", "limits.r_min_bps_hz", ">= 0"),
     ("r-max", "[limits]\nr_max_bps_hz = -1", "limits.r_max_bps_hz", ">= 0"),
     ("an-negative", "[limits]\nan_power_min_w = -1", "limits.an_power_min_w", ">= 0"),
-    ("an-above-budget", "[limits]\nan_power_min_w = 6", "limits.an_power_min_w", "<= limits.p_tx_max_w"),
+    (
+        "an-above-budget",
+        "[limits]\nan_power_min_w = 6",
+        "limits.an_power_min_w",
+        "<= limits.p_tx_max_w",
+    ),
     ("weight-negative", "[weights]\nsecrecy = -0.01", "weights.secrecy", ">= 0"),
     ("std-negative", "[disturbance]\nstd_m = -1", "disturbance.std_m", ">= 0"),
     ("bcd-slots", "[bcd]\nslots = 0", "bcd.slots", ">= 1"),
     ("nan", "[limits]\nslot_s = nan", "limits.slot_s", "must be finite"),
     ("inf", "[channel]\ng0_db = -inf", "channel.g0_db", "must be finite"),
-    ("nan-in-vector", "[disturbance]\nwind_mps = [0, nan, 0]", "disturbance.wind_mps[1]", "must be finite"),
-    ("z-band", "[limits]\nz_min_m = 950.0", "limits.z_min_m", "must be <= limits.z_max_m (900.0), got 950.0"),
+    (
+        "nan-in-vector",
+        "[disturbance]\nwind_mps = [0, nan, 0]",
+        "disturbance.wind_mps[1]",
+        "must be finite",
+    ),
+    (
+        "z-band",
+        "[limits]\nz_min_m = 950.0",
+        "limits.z_min_m",
+        "must be <= limits.z_max_m (900.0), got 950.0",
+    ),
     ("z-min-negative", "[limits]\nz_min_m = -1.0", "limits.z_min_m", ">= 0"),
     ("start-below-band", "[uav]\nstart_m = [0, 0, 450]", "uav.start_m", "altitude 450.0"),
     ("goal-above-band", "[uav]\ngoal_m = [3000, 0, 950]", "uav.goal_m", "altitude 950.0"),
     ("vector-length", "[uav]\nstart_m = [0, 0]", "uav.start_m", "list of 3 numbers"),
-    ("vector-not-list", "[uav]\ninitial_velocity_mps = 3", "uav.initial_velocity_mps", "list of 3 numbers"),
+    (
+        "vector-not-list",
+        "[uav]\ninitial_velocity_mps = 3",
+        "uav.initial_velocity_mps",
+        "list of 3 numbers",
+    ),
     ("axis-length", "[uav]\narray_axis = [1, 0]", "uav.array_axis", "list of 3 numbers"),
     ("axis-zero", "[uav]\narray_axis = [0, 0, 0]", "uav.array_axis", "nonzero length"),
-    ("wind-length", "[disturbance]\nwind_mps = [1, 2, 3, 4]", "disturbance.wind_mps", "list of 3 numbers"),
-    ("user-length", "[[users]]\nposition_m = [1, 2, 0]", "users[0].position_m", "list of 2 numbers"),
+    (
+        "wind-length",
+        "[disturbance]\nwind_mps = [1, 2, 3, 4]",
+        "disturbance.wind_mps",
+        "list of 3 numbers",
+    ),
+    (
+        "user-length",
+        "[[users]]\nposition_m = [1, 2, 0]",
+        "users[0].position_m",
+        "list of 2 numbers",
+    ),
     ("user-missing", "[[users]]\n", "users[0].position_m", "missing"),
-    ("eve-length", "[eavesdropper]\nposition_m = [1]", "eavesdropper.position_m", "list of 2 numbers"),
+    (
+        "eve-length",
+        "[eavesdropper]\nposition_m = [1]",
+        "eavesdropper.position_m",
+        "list of 2 numbers",
+    ),
     ("no-users", "users = []", "users", "at least one user"),
     ("users-not-tables", "users = [1, 2]", "users", "[[users]]"),
     ("methods-empty", "methods = []", "methods", "non-empty"),
@@ -110,20 +150,50 @@ BAD_INPUTS = [
     ("power-bound", '[mpc]\npower_bound = "cubic"', "mpc.power_bound", '"slack"'),
     ("p4-slack-scale", "[mpc]\np4_slack_scale = -0.1", "mpc.p4_slack_scale", ">= 0"),
     ("descent-power", '[uav]\ndescent_power = "free"', "uav.descent_power", '"clipped"'),
-    ("sweep-unknown", '[sweep]\n"mpc.horizn" = [1]', "sweep.mpc.horizn", 'did you mean "mpc.horizon"'),
+    (
+        "sweep-unknown",
+        '[sweep]\n"mpc.horizn" = [1]',
+        "sweep.mpc.horizn",
+        'did you mean "mpc.horizon"',
+    ),
     ("sweep-unknown-table", '[sweep]\n"rotor.speed" = [1]', "sweep.rotor.speed", "unknown key"),
     ("sweep-value-range", '[sweep]\n"mpc.horizon" = [1, 0]', "sweep.mpc.horizon", ">= 1"),
-    ("sweep-value-type", '[sweep]\n"weights.secrecy" = ["a"]', "sweep.weights.secrecy", "must be a number"),
+    (
+        "sweep-value-type",
+        '[sweep]\n"weights.secrecy" = ["a"]',
+        "sweep.weights.secrecy",
+        "must be a number",
+    ),
     ("sweep-empty", '[sweep]\n"mpc.horizon" = []', "sweep.mpc.horizon", "non-empty list"),
     ("sweep-not-list", '[sweep]\n"mpc.horizon" = 3', "sweep.mpc.horizon", "non-empty list"),
-    ("sweep-duplicate", '[sweep]\n"disturbance.std_m" = [1, 1.0]', "sweep.disturbance.std_m[1]", "duplicate"),
+    (
+        "sweep-duplicate",
+        '[sweep]\n"disturbance.std_m" = [1, 1.0]',
+        "sweep.disturbance.std_m[1]",
+        "duplicate",
+    ),
     ("sweep-methods", '[sweep]\nmethods = [["bcd"]]', "sweep.methods", "cannot be swept"),
     ("sweep-seeds", "[sweep]\nseeds = [[1]]", "sweep.seeds", "cannot be swept"),
     ("sweep-name", '[sweep]\nname = ["a", "b"]', "sweep.name", "cannot be swept"),
     ("sweep-sweep", '[sweep]\n"sweep.x" = [1]', "sweep.sweep.x", "cannot be swept"),
-    ("sweep-users-count-zero", '[sweep]\n"users.count" = [0, 1]', "sweep.users.count", "between 1 and 4"),
-    ("sweep-users-count-high", '[sweep]\n"users.count" = [5]', "sweep.users.count", "between 1 and 4"),
-    ("sweep-cross-check", '[sweep]\n"limits.z_max_m" = [800.0, 600.0]', "uav.start_m", "limits.z_max_m = 600.0"),
+    (
+        "sweep-users-count-zero",
+        '[sweep]\n"users.count" = [0, 1]',
+        "sweep.users.count",
+        "between 1 and 4",
+    ),
+    (
+        "sweep-users-count-high",
+        '[sweep]\n"users.count" = [5]',
+        "sweep.users.count",
+        "between 1 and 4",
+    ),
+    (
+        "sweep-cross-check",
+        '[sweep]\n"limits.z_max_m" = [800.0, 600.0]',
+        "uav.start_m",
+        "limits.z_max_m = 600.0",
+    ),
     (
         "sweep-an-budget",
         '[limits]\nan_power_min_w = 1.0\n[sweep]\n"limits.p_tx_max_w" = [5.0, 0.5]',
@@ -150,7 +220,9 @@ def assert_bad_input(result, *fragments: str) -> None:
     assert result.exception is None or isinstance(result.exception, SystemExit)
 
 
-@pytest.mark.parametrize(("text", "key", "reason"), [c[1:] for c in BAD_INPUTS], ids=[c[0] for c in BAD_INPUTS])
+@pytest.mark.parametrize(
+    ("text", "key", "reason"), [c[1:] for c in BAD_INPUTS], ids=[c[0] for c in BAD_INPUTS]
+)
 def test_bad_scenario_exits_2_naming_the_key(tmp_path, text, key, reason):
     path = tmp_path / "bad.toml"
     path.write_text(text)
@@ -201,16 +273,22 @@ def test_validate_prints_resolved_toml_and_cases(tmp_path):
     assert result.stderr == ""
 
 
-@pytest.mark.parametrize(("text", "key"), [
-    ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1, 2]\n", "users"),
-    ("[[users]]\nposition_m = [1, 2]\n", "eavesdropper"),
-])
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1, 2]\n", "users"),
+        ("[[users]]\nposition_m = [1, 2]\n", "eavesdropper"),
+    ],
+)
 def test_no_users_or_no_eavesdropper_exits_2_naming_it(tmp_path, text, key):
     path = tmp_path / "unplaced.toml"
     path.write_text(text)
     result = validate(path)
     assert result.exit_code == 2 and result.stdout == ""
-    assert result.stderr.startswith(f"error: {path}: {key}: missing") and result.stderr.count("\n") == 1
+    assert (
+        result.stderr.startswith(f"error: {path}: {key}: missing")
+        and result.stderr.count("\n") == 1
+    )
     ran = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
     assert ran.exit_code == 2 and f"{key}: missing" in ran.stderr
     assert not (tmp_path / "out").exists()

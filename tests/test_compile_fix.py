@@ -21,8 +21,11 @@ SLOTS = 3
 
 def _data():
     base = Scenario()
-    return case_data(dataclasses.replace(base, users=base.users[:2],
-                                         uav=dataclasses.replace(base.uav, antennas=2)))
+    return case_data(
+        dataclasses.replace(
+            base, users=base.users[:2], uav=dataclasses.replace(base.uav, antennas=2)
+        )
+    )
 
 
 def _compiled(cls, data, it):
@@ -34,8 +37,11 @@ def _compiled(cls, data, it):
     return compiled["A"].toarray(), compiled["b"], compiled["c"]
 
 
-@pytest.mark.parametrize("cls", [TrajectoryProblem, *METHOD_CLASSES["sdp"], *METHOD_CLASSES["vector"]],
-                         ids=lambda c: c.__name__)
+@pytest.mark.parametrize(
+    "cls",
+    [TrajectoryProblem, *METHOD_CLASSES["sdp"], *METHOD_CLASSES["vector"]],
+    ids=lambda c: c.__name__,
+)
 def test_the_compiled_problem_data_are_cvxpy_s_own(cls):
     assert compile_fix.INSTALLED
     data = _data()
@@ -72,11 +78,13 @@ def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
     import subprocess
     import sys
 
-    code = ("import sys, uavsec_cli, cvxpy\n"
-            "assert 'scipy.stats' not in sys.modules, 'scipy.stats was imported with cvxpy'\n"
-            "entropy = sys.modules['cvxpy.atoms.quantum_rel_entr'].entropy\n"
-            "assert abs(entropy([0.5, 0.5]) - 0.6931471805599453) < 1e-12\n"
-            "import scipy.stats\n"
-            "assert scipy.stats.norm.cdf(0.0) == 0.5 and hasattr(scipy.stats, '__path__')\n")
+    code = (
+        "import sys, uavsec_cli, cvxpy\n"
+        "assert 'scipy.stats' not in sys.modules, 'scipy.stats was imported with cvxpy'\n"
+        "entropy = sys.modules['cvxpy.atoms.quantum_rel_entr'].entropy\n"
+        "assert abs(entropy([0.5, 0.5]) - 0.6931471805599453) < 1e-12\n"
+        "import scipy.stats\n"
+        "assert scipy.stats.norm.cdf(0.0) == 0.5 and hasattr(scipy.stats, '__path__')\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -50,8 +50,12 @@ model = "gaussian"
 std_m = 3.0
 """
 UAVSEC = [sys.executable, "-c", "from uavsec_cli.cli import app; app(prog_name='uavsec')"]
-KEYS = {"cases": ["case_id"], "slots": ["case_id", "slot"], "users": ["case_id", "slot", "user"],
-        "iterations": ["case_id", "slot", "iteration", "stage"]}
+KEYS = {
+    "cases": ["case_id"],
+    "slots": ["case_id", "slot"],
+    "users": ["case_id", "slot", "user"],
+    "iterations": ["case_id", "slot", "iteration", "stage"],
+}
 
 
 @pytest.fixture(scope="module")
@@ -70,16 +74,22 @@ def expected(scenario_file) -> set[str]:
 def reference(scenario_file, tmp_path_factory) -> Path:
     """An uninterrupted run, inline in this process."""
     out = tmp_path_factory.mktemp("ref")
-    result = CliRunner().invoke(app, ["run", str(scenario_file), "--out", str(out), "--workers", "1"])
+    result = CliRunner().invoke(
+        app, ["run", str(scenario_file), "--out", str(out), "--workers", "1"]
+    )
     assert result.exit_code == 0, result.output
     return out / "conc"
 
 
 def start(scenario_file: Path, out: Path, workers: int = 1) -> subprocess.Popen:
     """``uavsec run`` in its own process group (so Ctrl-C can go to the group)."""
-    return subprocess.Popen([*UAVSEC, "run", str(scenario_file), "--out", str(out), "--workers", str(workers)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    return subprocess.Popen(
+        [*UAVSEC, "run", str(scenario_file), "--out", str(out), "--workers", str(workers)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def wait_for(condition, proc: subprocess.Popen, what: str, timeout: float = 60.0) -> None:
@@ -100,8 +110,11 @@ def stop(proc: subprocess.Popen) -> None:
 
 def snapshot(root: Path) -> dict[str, tuple[int, int]]:
     """Every file under ``root`` with its size and modification time."""
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in root.rglob("*") if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in root.rglob("*")
+        if p.is_file()
+    }
 
 
 def assert_consistent_store(root: Path, expected: set[str]) -> None:
@@ -116,8 +129,9 @@ def assert_consistent_store(root: Path, expected: set[str]) -> None:
     assert manifest["state"] == "finished" and set(manifest["cases"]) == expected
 
 
-
-def test_a_second_run_into_a_busy_folder_fails_fast_and_writes_nothing(scenario_file, expected, tmp_path):
+def test_a_second_run_into_a_busy_folder_fails_fast_and_writes_nothing(
+    scenario_file, expected, tmp_path
+):
     root = tmp_path / "conc"
     first = start(scenario_file, tmp_path)
     try:
@@ -126,8 +140,12 @@ def test_a_second_run_into_a_busy_folder_fails_fast_and_writes_nothing(scenario_
         os.killpg(first.pid, signal.SIGSTOP)
         before = snapshot(root)
         t0 = time.monotonic()
-        second = subprocess.run([*UAVSEC, "run", str(scenario_file), "--out", str(tmp_path)],
-                                capture_output=True, text=True, timeout=60)
+        second = subprocess.run(
+            [*UAVSEC, "run", str(scenario_file), "--out", str(tmp_path)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert second.returncode == 2, second
         assert second.stderr == f"error: {root} is in use by another uavsec run (pid {first.pid})\n"
         assert "Traceback" not in second.stdout + second.stderr
@@ -140,8 +158,12 @@ def test_a_second_run_into_a_busy_folder_fails_fast_and_writes_nothing(scenario_
         stop(first)
     assert_consistent_store(root, expected)
     # Once the folder is free, the same command runs and finds everything done.
-    again = subprocess.run([*UAVSEC, "run", str(scenario_file), "--out", str(tmp_path)],
-                           capture_output=True, text=True, timeout=120)
+    again = subprocess.run(
+        [*UAVSEC, "run", str(scenario_file), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert again.returncode == 0, again.stderr
     assert again.stdout.rstrip().endswith("(4 marked * were stored by an earlier run)")
     assert_consistent_store(root, expected)
@@ -160,15 +182,21 @@ def test_two_runs_started_together_never_duplicate_work(scenario_file, expected,
     for code, out, err in results:
         assert "Traceback" not in out + err
         if code == 2:
-            assert err.startswith(f"error: {tmp_path / 'conc'} is in use by another uavsec run (pid ")
+            assert err.startswith(
+                f"error: {tmp_path / 'conc'} is in use by another uavsec run (pid "
+            )
     if codes == [0, 0]:  # no overlap after all: the later run found every case stored
-        assert any(out.rstrip().endswith("(4 marked * were stored by an earlier run)") for _, out, _ in results)
+        assert any(
+            out.rstrip().endswith("(4 marked * were stored by an earlier run)")
+            for _, out, _ in results
+        )
     assert_consistent_store(tmp_path / "conc", expected)
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_ctrl_c_with_the_real_controller_exits_130_and_resumes(scenario_file, expected, reference,
-                                                              tmp_path, workers):
+def test_ctrl_c_with_the_real_controller_exits_130_and_resumes(
+    scenario_file, expected, reference, tmp_path, workers
+):
     root = tmp_path / "conc"
     proc = start(scenario_file, tmp_path, workers)
     try:
@@ -189,7 +217,9 @@ def test_ctrl_c_with_the_real_controller_exits_130_and_resumes(scenario_file, ex
         assert {p.stem for p in (root / table).glob("*.parquet")} == done, table
     assert {p.stem for p in (root / store.LOG_DIR).glob("*.log")} <= done
     # The same command resumes, and the result is the uninterrupted run's.
-    result = CliRunner().invoke(app, ["run", str(scenario_file), "--out", str(tmp_path), "--workers", "1"])
+    result = CliRunner().invoke(
+        app, ["run", str(scenario_file), "--out", str(tmp_path), "--workers", "1"]
+    )
     assert result.exit_code == 0, result.output
     manifest = store.read_manifest(root)
     assert {cid for cid, entry in manifest["cases"].items() if entry["resumed"]} == done
@@ -225,7 +255,9 @@ def test_a_suspended_and_continued_run_sees_no_ctrl_c(then_sigint):
     an uninitialised siginfo rather than None: the guard must not take it for
     SIGINT (it did, and a suspended ``uavsec run`` stopped as "interrupted").
     """
-    proc = subprocess.Popen([sys.executable, "-c", SUSPEND, "1.5"], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SUSPEND, "1.5"], stdout=subprocess.PIPE, text=True
+    )
     try:
         assert proc.stdout.readline() == "ready\n"
         time.sleep(0.2)

@@ -19,7 +19,9 @@ from uavsec_cli.runner import run_sweep
 if os.environ.get("CI"):  # CI installs the extra (make test): the Dask path must be tested there
     import distributed
 else:
-    distributed = pytest.importorskip("distributed", reason="the extra uavsec[dask] is not installed")
+    distributed = pytest.importorskip(
+        "distributed", reason="the extra uavsec[dask] is not installed"
+    )
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "scenarios" / "ci" / "benchmarks.toml"  # online_mpc, offline_mpc, bcd
@@ -29,11 +31,11 @@ def invoke(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
-
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         yield cluster
 
 
@@ -53,8 +55,9 @@ def test_dask_stores_what_the_local_executor_stores(cluster, tmp_path):
     local = invoke("run", BENCHMARKS, "--out", tmp_path / "local", "--workers", 1)
     assert local.exit_code == 0, local.output
     address = cluster.scheduler_address
-    remote = invoke("run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask",
-                    "--scheduler", address)
+    remote = invoke(
+        "run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask", "--scheduler", address
+    )
     assert remote.exit_code == 0, remote.output
     assert remote.stdout.rstrip().splitlines()[-1] == local.stdout.rstrip().splitlines()[-1]
     assert remote.stdout.rstrip().splitlines()[-1].startswith("3 cases: ")
@@ -64,8 +67,9 @@ def test_dask_stores_what_the_local_executor_stores(cluster, tmp_path):
     assert manifest["state"] == "finished"
     assert (manifest["executor"], manifest["scheduler"]) == ("dask", address)
     assert idle(cluster)
-    again = invoke("run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask",
-                   "--scheduler", address)  # resume: nothing left to run
+    again = invoke(
+        "run", BENCHMARKS, "--out", tmp_path / "dask", "--executor", "dask", "--scheduler", address
+    )  # resume: nothing left to run
     assert again.exit_code == 0, again.output
     assert "3 marked * were stored by an earlier run" in again.stdout
 
@@ -73,9 +77,16 @@ def test_dask_stores_what_the_local_executor_stores(cluster, tmp_path):
 def test_a_failing_case_on_dask_is_stored_as_failed(cluster, tmp_path):
     scenario = doubles.make_scenario()
     cases = doubles.make_cases(scenario)
-    rows = run_sweep(scenario, cases, tmp_path, doubles.failing_case, progress=False,
-                     scenario_text='name = "t"\n', executor="dask",
-                     scheduler=cluster.scheduler_address)
+    rows = run_sweep(
+        scenario,
+        cases,
+        tmp_path,
+        doubles.failing_case,
+        progress=False,
+        scenario_text='name = "t"\n',
+        executor="dask",
+        scheduler=cluster.scheduler_address,
+    )
     failed = {c.case_id for c in cases if c.seed == 1}
     assert {r["case_id"] for r in rows if r["status"] == "failed"} == failed
     assert sum(r["status"] == "ok" for r in rows) == 4
@@ -95,8 +106,12 @@ def test_ctrl_c_cancels_the_dask_cases_and_the_sweep_resumes(cluster, tmp_path, 
             raise KeyboardInterrupt
 
     monkeypatch.setattr(store, "write_case", write_then_interrupt)  # Ctrl-C in the parent
-    kwargs = dict(progress=False, scenario_text='name = "t"\n', executor="dask",
-                  scheduler=cluster.scheduler_address)
+    kwargs = dict(
+        progress=False,
+        scenario_text='name = "t"\n',
+        executor="dask",
+        scheduler=cluster.scheduler_address,
+    )
     with pytest.raises(KeyboardInterrupt):
         run_sweep(scenario, cases, tmp_path, doubles.slow_case, **kwargs)
     root = tmp_path / "t"
@@ -131,8 +146,16 @@ def test_a_scheduler_without_dask_is_bad_input(tmp_path):
 
 def test_dask_without_distributed_installed_says_what_to_install(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "dask",
-                    "--scheduler", "tcp://127.0.0.1:1")
+    result = invoke(
+        "run",
+        BENCHMARKS,
+        "--out",
+        tmp_path,
+        "--executor",
+        "dask",
+        "--scheduler",
+        "tcp://127.0.0.1:1",
+    )
     assert result.exit_code == 2 and result.stderr.count("\n") == 1
     assert "pip install 'uavsec[dask]'" in result.stderr
     assert not any(tmp_path.iterdir())
@@ -142,17 +165,30 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
     import dask
 
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
-        result = invoke("run", BENCHMARKS, "--out", tmp_path, "--executor", "dask",
-                        "--scheduler", "tcp://127.0.0.1:1")
+        result = invoke(
+            "run",
+            BENCHMARKS,
+            "--out",
+            tmp_path,
+            "--executor",
+            "dask",
+            "--scheduler",
+            "tcp://127.0.0.1:1",
+        )
     assert result.exit_code == 2, result.output
-    assert result.stderr.count("\n") == 1 and "cannot connect to the Dask scheduler" in result.stderr
+    assert (
+        result.stderr.count("\n") == 1 and "cannot connect to the Dask scheduler" in result.stderr
+    )
 
 
 def test_run_sweep_checks_executor_and_scheduler(tmp_path):
     scenario = doubles.make_scenario()
     cases = doubles.make_cases(scenario)
-    for kwargs in (dict(executor="dask"), dict(executor="nope"),
-                   dict(executor="local", scheduler="tcp://127.0.0.1:1")):
+    for kwargs in (
+        dict(executor="dask"),
+        dict(executor="nope"),
+        dict(executor="local", scheduler="tcp://127.0.0.1:1"),
+    ):
         with pytest.raises(ValueError):
             run_sweep(scenario, cases, tmp_path, doubles.fake_case, progress=False, **kwargs)
     assert not any(tmp_path.iterdir())
@@ -167,15 +203,32 @@ def test_a_lost_dask_worker_is_that_case_failed_and_the_others_are_stored(tmp_pa
     """
     import dask
 
-    settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
-    with dask.config.set(settings), distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None) as lossy:
+    settings = {
+        "distributed.scheduler.allowed-failures": 0,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with (
+        dask.config.set(settings),
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as lossy,
+    ):
         scenario = doubles.make_scenario()
         cases = doubles.make_cases(scenario)
-        rows = run_sweep(scenario, cases, tmp_path, doubles.suicidal_case, progress=False,
-                         scenario_text='name = "t"\n', executor="dask",
-                         scheduler=lossy.scheduler_address)
+        rows = run_sweep(
+            scenario,
+            cases,
+            tmp_path,
+            doubles.suicidal_case,
+            progress=False,
+            scenario_text='name = "t"\n',
+            executor="dask",
+            scheduler=lossy.scheduler_address,
+        )
     dead = {c.case_id for c in cases if c.seed == 1}
     assert {r["case_id"] for r in rows if r["status"] == "failed"} == dead
     assert sum(r["status"] == "ok" for r in rows) == 4

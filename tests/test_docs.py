@@ -21,7 +21,8 @@ REFERENCE = ROOT / "docs" / "scenarios.md"
 
 def test_the_committed_key_reference_is_the_generated_one():
     assert REFERENCE.read_text("utf-8") == reference_markdown(), (
-        "docs/scenarios.md is out of date: run `uavsec keys --out docs/scenarios.md`")
+        "docs/scenarios.md is out of date: run `uavsec keys --out docs/scenarios.md`"
+    )
 
 
 def test_every_key_of_the_schema_is_in_the_reference_with_unit_and_meaning():
@@ -74,20 +75,39 @@ def test_a_key_with_an_empty_doc_fails():
         sections(_BlankRoot)
 
 
-# --------------------------------------------------------------------------- the repository's own files
+# --------------------------------------------------------------------------- the repository's own
+# files
 
 
 def repository_files() -> list[Path]:
     """Files of the repository: tracked, or new and not ignored (git), else a walk."""
     try:
-        done = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
-                              cwd=ROOT, capture_output=True, text=True, timeout=30, check=True)
+        done = subprocess.run(
+            ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        )
         names = [n for n in done.stdout.splitlines() if n]
     except (OSError, subprocess.SubprocessError):
-        skip = {".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis", "results", "figures"}
-        names = [str(p.relative_to(ROOT)) for p in ROOT.rglob("*")
-                 if p.is_file() and not skip & set(p.relative_to(ROOT).parts)
-                 and not any(part.endswith(".egg-info") for part in p.parts)]
+        skip = {
+            ".git",
+            ".venv",
+            "__pycache__",
+            ".pytest_cache",
+            ".hypothesis",
+            "results",
+            "figures",
+        }
+        names = [
+            str(p.relative_to(ROOT))
+            for p in ROOT.rglob("*")
+            if p.is_file()
+            and not skip & set(p.relative_to(ROOT).parts)
+            and not any(part.endswith(".egg-info") for part in p.parts)
+        ]
     return [ROOT / n for n in names if (ROOT / n).is_file()]
 
 
@@ -104,17 +124,29 @@ CITATION = re.compile(r"\b" + "SP" + r"EC\b")  # spelled apart, so this file doe
 
 
 def test_no_file_cites_a_document_that_is_not_in_the_repository():
-    citing = [f"{p.relative_to(ROOT)}:{n}" for p in text_files()
-              for n, line in enumerate(p.read_text("utf-8", errors="replace").splitlines(), 1)
-              if CITATION.search(line)]
+    citing = [
+        f"{p.relative_to(ROOT)}:{n}"
+        for p in text_files()
+        for n, line in enumerate(p.read_text("utf-8", errors="replace").splitlines(), 1)
+        if CITATION.search(line)
+    ]
     assert not citing, "cites a specification that is not in the repository: " + ", ".join(citing)
 
 
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 
 
-@pytest.mark.parametrize("doc", ["README.md", "docs/model.md", "docs/decisions.md",
-                                 "docs/results.md", "docs/scenarios.md", "results/README.md"])
+@pytest.mark.parametrize(
+    "doc",
+    [
+        "README.md",
+        "docs/model.md",
+        "docs/decisions.md",
+        "docs/results.md",
+        "docs/scenarios.md",
+        "results/README.md",
+    ],
+)
 def test_relative_links_point_to_files_that_exist(doc):
     path = ROOT / doc
     for target in LINK.findall(path.read_text("utf-8")):

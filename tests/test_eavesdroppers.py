@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-
 from identity_reference import OUT as REFERENCE
 from identity_reference import flights
 
@@ -59,43 +57,83 @@ from uavsec_cli.scenario.schema import Eavesdropper, EavesdropperRegion, Scenari
 from uavsec_cli.store import read_table  # noqa: E402
 
 BAD_EVE = [
-    ("radius-negative", "[[eavesdroppers]]\nposition_m = [1, 2]\nerror_radius_m = -1.0",
-     "eavesdroppers[0].error_radius_m", ">= 0"),
+    (
+        "radius-negative",
+        "[[eavesdroppers]]\nposition_m = [1, 2]\nerror_radius_m = -1.0",
+        "eavesdroppers[0].error_radius_m",
+        ">= 0",
+    ),
     ("none", "eavesdroppers = []", "eavesdroppers", "at least one eavesdropper"),
-    ("outside-disc", "[[eavesdroppers]]\nposition_m = [0, 0]\nerror_radius_m = 100.0\n"
-                     "true_position_m = [100.0, 1.0]", "eavesdroppers[0].true_position_m", "outside its error disc"),
-    ("outside-disc-radius-0", "[[eavesdroppers]]\nposition_m = [0, 0]\ntrue_position_m = [0.0, 1.0]",
-     "eavesdroppers[0].true_position_m", "outside its error disc"),
-    ("outside-at-sweep-point", "[[eavesdroppers]]\nposition_m = [0, 0]\nerror_radius_m = 100.0\n"
-                               "true_position_m = [80.0, 0.0]\n[sweep]\n\"eavesdroppers.error_radius_m\" = [100.0, 50.0]",
-     "eavesdroppers[0].true_position_m", "eavesdroppers.error_radius_m = 50.0"),
-    ("sweep-radius-negative", "[sweep]\n\"eavesdroppers.error_radius_m\" = [0.0, -5.0]",
-     "sweep.eavesdroppers.error_radius_m", ">= 0"),
-    ("missing-estimate", "[[eavesdroppers]]\nerror_radius_m = 5.0", "eavesdroppers[0].position_m", "missing"),
-    ("typo", "[[eavesdroppers]]\nposition_m = [1, 2]\nradius_m = 5.0", "eavesdroppers[0].radius_m",
-     'did you mean "error_radius_m"'),
-    ("both-forms", "[eavesdropper]\nposition_m = [1, 2]\n[[eavesdroppers]]\nposition_m = [1, 2]", "eavesdroppers",
-     "not both"),
+    (
+        "outside-disc",
+        "[[eavesdroppers]]\nposition_m = [0, 0]\nerror_radius_m = 100.0\n"
+        "true_position_m = [100.0, 1.0]",
+        "eavesdroppers[0].true_position_m",
+        "outside its error disc",
+    ),
+    (
+        "outside-disc-radius-0",
+        "[[eavesdroppers]]\nposition_m = [0, 0]\ntrue_position_m = [0.0, 1.0]",
+        "eavesdroppers[0].true_position_m",
+        "outside its error disc",
+    ),
+    (
+        "outside-at-sweep-point",
+        "[[eavesdroppers]]\nposition_m = [0, 0]\nerror_radius_m = 100.0\n"
+        'true_position_m = [80.0, 0.0]\n[sweep]\n"eavesdroppers.error_radius_m" = [100.0, 50.0]',
+        "eavesdroppers[0].true_position_m",
+        "eavesdroppers.error_radius_m = 50.0",
+    ),
+    (
+        "sweep-radius-negative",
+        '[sweep]\n"eavesdroppers.error_radius_m" = [0.0, -5.0]',
+        "sweep.eavesdroppers.error_radius_m",
+        ">= 0",
+    ),
+    (
+        "missing-estimate",
+        "[[eavesdroppers]]\nerror_radius_m = 5.0",
+        "eavesdroppers[0].position_m",
+        "missing",
+    ),
+    (
+        "typo",
+        "[[eavesdroppers]]\nposition_m = [1, 2]\nradius_m = 5.0",
+        "eavesdroppers[0].radius_m",
+        'did you mean "error_radius_m"',
+    ),
+    (
+        "both-forms",
+        "[eavesdropper]\nposition_m = [1, 2]\n[[eavesdroppers]]\nposition_m = [1, 2]",
+        "eavesdroppers",
+        "not both",
+    ),
     ("design", '[robust]\ndesign = "safe"', "robust.design", '"robust"'),
     ("samples", "[robust]\nsamples = 0", "robust.samples", ">= 1"),
 ]
 
 
-@pytest.mark.parametrize(("text", "key", "reason"), [c[1:] for c in BAD_EVE], ids=[c[0] for c in BAD_EVE])
+@pytest.mark.parametrize(
+    ("text", "key", "reason"), [c[1:] for c in BAD_EVE], ids=[c[0] for c in BAD_EVE]
+)
 def test_bad_eavesdropper_keys_exit_2_naming_the_key(tmp_path, text, key, reason):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     result = CliRunner().invoke(app, ["validate", str(path)])
     assert result.exit_code == 2, result.output
     assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
-    assert f": {key}: " in result.stderr and reason in result.stderr and str(path) in result.stderr, result.stderr
+    assert (
+        f": {key}: " in result.stderr and reason in result.stderr and str(path) in result.stderr
+    ), result.stderr
 
 
 def test_single_table_is_one_eavesdropper_of_radius_zero_with_the_same_case_id():
     legacy = Scenario(eavesdropper=Eavesdropper((700.0, 120.0)))
     region = Scenario(eavesdroppers=(EavesdropperRegion((700.0, 120.0)),))
     assert [c.case_id for c in expand_cases(legacy)] == [c.case_id for c in expand_cases(region)]
-    assert expand_cases(Scenario())[0].case_id == "840a850950f6"  # the id it had before regions existed (test_scenario)
+    assert (
+        expand_cases(Scenario())[0].case_id == "840a850950f6"
+    )  # the id it had before regions existed (test_scenario)
     wide = Scenario(eavesdroppers=(EavesdropperRegion((700.0, 120.0), 50.0),))
     assert expand_cases(wide)[0].case_id != expand_cases(region)[0].case_id
 
@@ -104,32 +142,45 @@ def test_single_table_is_one_eavesdropper_of_radius_zero_with_the_same_case_id()
 
 # The estimate is 150 m from the true eavesdropper, which lies on the rim of its 150 m disc.
 OFF_150 = {
-    "name": "off150", "methods": ["online_mpc"], "seeds": [0],
+    "name": "off150",
+    "methods": ["online_mpc"],
+    "seeds": [0],
     "uav": {"start_m": [0.0, 0.0, 600.0], "goal_m": [1600.0, 0.0, 600.0]},
     "users": [{"position_m": [400.0, 200.0]}, {"position_m": [1200.0, -200.0]}],
-    "eavesdroppers": [{"position_m": [800.0, 300.0], "error_radius_m": 150.0, "true_position_m": [800.0, 150.0]}],
+    "eavesdroppers": [
+        {"position_m": [800.0, 300.0], "error_radius_m": 150.0, "true_position_m": [800.0, 150.0]}
+    ],
     "limits": {"r_max_bps_hz": 0.5, "v_max_mps": 30.0},
     "mpc": {"horizon": 3, "inner_iterations": 2, "max_slots": 6},
     "sweep": {"robust.design": ["nominal", "robust"]},
 }
-SAMPLED_TOLERANCE = 0.02  # the sampled design's stated tolerance: R_max (1 + 2 %) over the whole disc
+SAMPLED_TOLERANCE = (
+    0.02  # the sampled design's stated tolerance: R_max (1 + 2 %) over the whole disc
+)
 
 
 @pytest.fixture(scope="module")
 def off150():
-    return {dict(c.swept)["robust.design"]: run_case(c) for c in expand_cases(parse_scenario(OFF_150))}
+    return {
+        dict(c.swept)["robust.design"]: run_case(c) for c in expand_cases(parse_scenario(OFF_150))
+    }
 
 
 def test_nominal_design_leaks_where_the_robust_one_keeps_the_disc_within_r_max(off150):
     r_max = OFF_150["limits"]["r_max_bps_hz"]
     nominal, robust = off150["nominal"], off150["robust"]
     assert any(s["eve_outage"] for s in nominal.slots)
-    assert any(s["eve_rate_true_bps_hz"] > r_max * 1.1 for s in nominal.slots)  # the real eavesdropper hears it
+    assert any(
+        s["eve_rate_true_bps_hz"] > r_max * 1.1 for s in nominal.slots
+    )  # the real eavesdropper hears it
     feasible = [s for s in robust.slots if s["feasible"]]
     assert len(feasible) >= len(robust.slots) - 1
     for s in feasible:
         assert s["eve_rate_worst_bps_hz"] <= r_max * (1.0 + SAMPLED_TOLERANCE) + FEASIBLE_TOL
-        assert s["eve_rate_true_bps_hz"] <= s["eve_rate_worst_bps_hz"] + 1e-9 or s["eve_rate_true_bps_hz"] <= r_max
+        assert (
+            s["eve_rate_true_bps_hz"] <= s["eve_rate_worst_bps_hz"] + 1e-9
+            or s["eve_rate_true_bps_hz"] <= r_max
+        )
         assert not s["eve_outage"]
     assert robust.case["robust_design"] and not nominal.case["robust_design"]
     assert robust.case["n_protected"] == 17 and nominal.case["n_protected"] == 1
@@ -144,7 +195,9 @@ def test_robust_design_phi_never_rises_over_p5_and_p6(off150):
 
 
 TWO = {
-    "name": "two", "methods": ["online_mpc"], "seeds": [0],
+    "name": "two",
+    "methods": ["online_mpc"],
+    "seeds": [0],
     "uav": {"start_m": [0.0, 0.0, 600.0], "goal_m": [1200.0, 0.0, 600.0]},
     "users": [{"position_m": [300.0, 150.0]}, {"position_m": [900.0, -150.0]}],
     "eavesdroppers": [{"position_m": [350.0, 100.0]}, {"position_m": [850.0, -100.0]}],
@@ -157,7 +210,9 @@ TWO = {
 def test_two_eavesdroppers_rate_limit_holds_at_both(method):
     scenario = {**TWO, "solver": {"method": method}}
     both = run_case(expand_cases(parse_scenario(scenario))[0])
-    first_only = run_case(expand_cases(parse_scenario({**scenario, "eavesdroppers": TWO["eavesdroppers"][:1]}))[0])
+    first_only = run_case(
+        expand_cases(parse_scenario({**scenario, "eavesdroppers": TWO["eavesdroppers"][:1]}))[0]
+    )
     r_max = TWO["limits"]["r_max_bps_hz"]
     feasible = [s for s in both.slots if s["feasible"]]
     assert feasible
@@ -166,12 +221,15 @@ def test_two_eavesdroppers_rate_limit_holds_at_both(method):
     # not vacuous: protecting the first alone lets the second hear more than R_max
     sc = expand_cases(parse_scenario(scenario))[0].scenario
     second = np.array([*TWO["eavesdroppers"][1]["position_m"], 0.0])
-    leaked = [np.max(numpy_eve_rates(sc, slot_position(s), *slot_vectors(s, 2, 4), second[None]))
-              for s in first_only.slots]
+    leaked = [
+        np.max(numpy_eve_rates(sc, slot_position(s), *slot_vectors(s, 2, 4), second[None]))
+        for s in first_only.slots
+    ]
     assert max(leaked) > r_max * 1.05, leaked
 
 
-# --------------------------------------------------------------------------- independent recomputation
+# --------------------------------------------------------------------------- independent
+# recomputation
 # numpy only, from the paper's equations (8-18) and docs/uncertainty.md: nothing from uavsec_cli's
 # model, control or metrics code.
 
@@ -219,7 +277,15 @@ def numpy_disc(centre, radius: float, rings: int = 8, angles: int = 16) -> np.nd
     for i in range(1, rings + 1):
         for a in range(angles):
             t = 2 * np.pi * (a + (i * phi) % 1.0) / angles
-            pts.append(np.array([centre[0] + radius * i / rings * np.cos(t), centre[1] + radius * i / rings * np.sin(t), 0.0]))
+            pts.append(
+                np.array(
+                    [
+                        centre[0] + radius * i / rings * np.cos(t),
+                        centre[1] + radius * i / rings * np.sin(t),
+                        0.0,
+                    ]
+                )
+            )
     return np.array(pts)
 
 
@@ -229,7 +295,9 @@ def numpy_design_points(centre, radius: float, samples: int) -> np.ndarray:
     if radius > 0 and samples > 1:
         for i in range(samples - 1):
             t = 2 * np.pi * i / (samples - 1)
-            pts.append(np.array([centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), 0.0]))
+            pts.append(
+                np.array([centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), 0.0])
+            )
     return np.array(pts)
 
 
@@ -262,14 +330,17 @@ max_slots = 3
 def test_new_columns_recomputed_independently(tmp_path):
     path = tmp_path / "recompute.toml"
     path.write_text(RECOMPUTE)
-    result = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "out"), "--workers", "1"])
+    result = CliRunner().invoke(
+        app, ["run", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]
+    )
     assert result.exit_code == 0, result.output
     sc = expand_cases(load_scenario(path))[0].scenario
     cases = read_table(tmp_path / "out" / "recompute", "cases")
     slots = read_table(tmp_path / "out" / "recompute", "slots").sort_values("slot")
     case = cases.iloc[0]
     regions = sc.eavesdroppers
-    # true positions: uniform in the disc from numpy.random.default_rng((seed, 17, index)), sqrt for the radius
+    # true positions: uniform in the disc from numpy.random.default_rng((seed, 17, index)), sqrt for
+    # the radius
     true = []
     for e, r in enumerate(regions):
         u, v = np.random.default_rng((3, 17, e)).random(2)
@@ -283,8 +354,16 @@ def test_new_columns_recomputed_independently(tmp_path):
     grid = np.vstack([numpy_disc(r.position_m, r.error_radius_m) for r in regions])
     assert len(grid) == 2 * 129
     r_max = sc.limits.r_max_bps_hz
-    expected = {k: [] for k in ("eve_rate_true_bps_hz", "secrecy_true_bps_hz", "eve_rate_worst_bps_hz",
-                                "secrecy_worst_bps_hz", "eve_outage")}
+    expected = {
+        k: []
+        for k in (
+            "eve_rate_true_bps_hz",
+            "secrecy_true_bps_hz",
+            "eve_rate_worst_bps_hz",
+            "secrecy_worst_bps_hz",
+            "eve_outage",
+        )
+    }
     for _, row in slots.iterrows():
         q = slot_position(row)
         w, m = slot_vectors(row, 2, 4)
@@ -292,26 +371,34 @@ def test_new_columns_recomputed_independently(tmp_path):
         C_true, C_grid = numpy_eve_rates(sc, q, w, m, true), numpy_eve_rates(sc, q, w, m, grid)
         C_design = numpy_eve_rates(sc, q, w, m, design)
         values = dict(
-            eve_rate_true_bps_hz=C_true.max(), secrecy_true_bps_hz=np.sum(np.maximum(0, R - C_true.max(axis=0))),
-            eve_rate_worst_bps_hz=C_grid.max(), secrecy_worst_bps_hz=np.sum(np.maximum(0, R - C_grid.max(axis=0))),
+            eve_rate_true_bps_hz=C_true.max(),
+            secrecy_true_bps_hz=np.sum(np.maximum(0, R - C_true.max(axis=0))),
+            eve_rate_worst_bps_hz=C_grid.max(),
+            secrecy_worst_bps_hz=np.sum(np.maximum(0, R - C_grid.max(axis=0))),
             eve_rate_design_bps_hz=C_design.max(),
-            secrecy_sum_bps_hz=np.sum(np.maximum(0, R - C_design.max(axis=0))))
+            secrecy_sum_bps_hz=np.sum(np.maximum(0, R - C_design.max(axis=0))),
+        )
         for key, value in values.items():
             assert row[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
-        np.testing.assert_allclose(row["eve_rate_true_each_bps_hz"], C_true.max(axis=1), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            row["eve_rate_true_each_bps_hz"], C_true.max(axis=1), rtol=1e-9, atol=1e-12
+        )
         outage = max(C_true.max(), C_grid.max()) > r_max * (1 + OUTAGE_RTOL) + FEASIBLE_TOL
         assert bool(row["eve_outage"]) == outage
         for key in expected:
             expected[key].append(outage if key == "eve_outage" else values[key])
-    for key, column in (("eve_rate_true_bps_hz", "mean_eve_rate_true_bps_hz"),
-                        ("secrecy_true_bps_hz", "mean_secrecy_true_bps_hz"),
-                        ("eve_rate_worst_bps_hz", "mean_eve_rate_worst_bps_hz"),
-                        ("secrecy_worst_bps_hz", "mean_secrecy_worst_bps_hz"),
-                        ("eve_outage", "eve_outage_fraction")):
+    for key, column in (
+        ("eve_rate_true_bps_hz", "mean_eve_rate_true_bps_hz"),
+        ("secrecy_true_bps_hz", "mean_secrecy_true_bps_hz"),
+        ("eve_rate_worst_bps_hz", "mean_eve_rate_worst_bps_hz"),
+        ("secrecy_worst_bps_hz", "mean_secrecy_worst_bps_hz"),
+        ("eve_outage", "eve_outage_fraction"),
+    ):
         assert case[column] == pytest.approx(np.mean(expected[key]), rel=1e-9, abs=1e-12), column
 
 
-# --------------------------------------------------------------------------- per-point bounds (P > 1)
+# --------------------------------------------------------------------------- per-point bounds (P >
+# 1)
 
 from uavsec_cli.control.case_data import case_data, rank_one_vector  # noqa: E402
 from uavsec_cli.control.initial import initial_iterate  # noqa: E402
@@ -323,9 +410,18 @@ from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem  # noqa: E402
 
 
 def _two_regions():
-    sc = expand_cases(parse_scenario({**TWO, "eavesdroppers": [
-        {"position_m": [350.0, 100.0], "error_radius_m": 120.0}, {"position_m": [850.0, -100.0], "error_radius_m": 60.0}],
-        "robust": {"samples": 5}}))[0].scenario
+    sc = expand_cases(
+        parse_scenario(
+            {
+                **TWO,
+                "eavesdroppers": [
+                    {"position_m": [350.0, 100.0], "error_radius_m": 120.0},
+                    {"position_m": [850.0, -100.0], "error_radius_m": 60.0},
+                ],
+                "robust": {"samples": 5},
+            }
+        )
+    )[0].scenario
     data = case_data(sc)
     it = initial_iterate(data.start, data)
     rng = np.random.default_rng(5)

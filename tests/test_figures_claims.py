@@ -24,19 +24,24 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
 # (folder of scenario files, prefix of their results folders, extra `uavsec run` options);
 # "ci-vector" checks that the claims hold, and the figures draw, with the vector solver too.
-SETS = {"ci": (SCENARIOS / "ci", "ci-", []), "ci-vector": (SCENARIOS / "ci", "ci-", ["--method", "vector"]),
-        "paper": (SCENARIOS, "", [])}
+SETS = {
+    "ci": (SCENARIOS / "ci", "ci-", []),
+    "ci-vector": (SCENARIOS / "ci", "ci-", ["--method", "vector"]),
+    "paper": (SCENARIOS, "", []),
+}
 
 
-@pytest.fixture(scope="module", params=[
-    "ci", "ci-vector", pytest.param("paper", marks=pytest.mark.slow)])
+@pytest.fixture(
+    scope="module", params=["ci", "ci-vector", pytest.param("paper", marks=pytest.mark.slow)]
+)
 def results(request, tmp_path_factory):
     folder, prefix, options = SETS[request.param]
     out = tmp_path_factory.mktemp(f"results-{request.param}")
     runner = CliRunner()
     for fig in FIGURES:
-        res = runner.invoke(app, ["run", str(folder / f"{fig}.toml"), "--out", str(out), "--workers", "2",
-                                  *options])
+        res = runner.invoke(
+            app, ["run", str(folder / f"{fig}.toml"), "--out", str(out), "--workers", "2", *options]
+        )
         assert res.exit_code == 0, res.output
         solver = set(read_table(out / f"{prefix}{fig}", "cases").method_solver)
         assert solver == {"vector" if "vector" in options else "sdp"}, solver
@@ -96,7 +101,9 @@ def test_fig4_bcd_misses_the_goal_where_online_mpc_reaches_it(results):
     assert (c[c.method == "bcd"].final_distance_m > 4 * tol).all()
     offline = c[c.method == "offline_mpc"].set_index("disturbance.forecast")
     assert offline.loc["none", "final_distance_m"] > 2 * tol
-    assert offline.loc["exact", "final_distance_m"] == pytest.approx(online.final_distance_m.iloc[0], abs=1e-6)
+    assert offline.loc["exact", "final_distance_m"] == pytest.approx(
+        online.final_distance_m.iloc[0], abs=1e-6
+    )
 
 
 def test_fig5_every_disturbance_level_reaches_the_goal(results):
@@ -128,7 +135,9 @@ def test_example_script_rebuilds_fig4s_final_distances(results):
     out, prefix = results
     root = out / f"{prefix}fig4"
     script = Path(__file__).resolve().parents[1] / "examples" / "read_results.py"
-    done = subprocess.run([sys.executable, str(script), str(root)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, str(script), str(root)], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     stored = cases(results, "fig4")
     for method in ("bcd", "online_mpc"):
@@ -136,6 +145,7 @@ def test_example_script_rebuilds_fig4s_final_distances(results):
         line = next(ln for ln in done.stdout.splitlines() if ln.split()[:1] == [method])
         assert f"{mean:.1f}" in line.split()
     assert "largest difference to cases.final_distance_m" in done.stdout
+
 
 def test_fig9_flight_power_weight_trades_speed_for_energy_and_secrecy_weight_buys_secrecy(results):
     c = cases(results, "fig9")

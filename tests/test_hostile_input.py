@@ -56,12 +56,20 @@ EXTREME = (0.0, 1e-300, 1e-9, 1e-3, 0.5, 3.0, 1e3, 1e6, 1e300)
 def extreme(draw):
     """The base scenario with one or two numbers replaced by valid-looking extremes."""
     data = hostile.BASE
-    numeric = [p for p in hostile.KEY_PATHS if len(p) == 2
-               and isinstance(hostile.FULL.get(p[0], {}).get(p[1]), (int, float))
-               and not isinstance(hostile.FULL[p[0]][p[1]], bool)]
+    numeric = [
+        p
+        for p in hostile.KEY_PATHS
+        if len(p) == 2
+        and isinstance(hostile.FULL.get(p[0], {}).get(p[1]), (int, float))
+        and not isinstance(hostile.FULL[p[0]][p[1]], bool)
+    ]
     for path in draw(st.lists(st.sampled_from(numeric), min_size=1, max_size=2)):
         current = hostile.FULL[path[0]][path[1]]
-        value = draw(st.sampled_from((1, 2, 3))) if isinstance(current, int) else draw(st.sampled_from(EXTREME))
+        value = (
+            draw(st.sampled_from((1, 2, 3)))
+            if isinstance(current, int)
+            else draw(st.sampled_from(EXTREME))
+        )
         data = hostile.mutate(data, "set", path, value)
     return data
 
@@ -74,7 +82,9 @@ def assert_clean_exit(result) -> None:
     """Exit 0 or 2, no traceback anywhere; on 2 exactly one ``error:`` line on stderr."""
     assert result.exit_code in (0, 2), (result.exit_code, result.output)
     assert "Traceback" not in result.output, result.output
-    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(
+        result.exception
+    )
     if result.exit_code == 2:
         assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
 
@@ -92,7 +102,7 @@ def test_validate_never_crashes_on_hostile_files(data):
         result = invoke("validate", path)
         assert_clean_exit(result)
         if result.exit_code == 0:  # it printed the resolved scenario, which parses back
-            resolved = result.stdout[:result.stdout.index("\n[disturbance]")]
+            resolved = result.stdout[: result.stdout.index("\n[disturbance]")]
             assert tomllib.loads(resolved)["name"]
         else:
             assert result.stdout == ""
@@ -147,7 +157,11 @@ CANNOT_WORK = [
     ("[channel]\nnoise_dbm = 1e10", "channel.noise_dbm", "finite, nonzero"),
     ("[channel]\neve_noise_dbm = -4000.0", "channel.eve_noise_dbm", "got -4000.0"),
     ('[sweep]\n"channel.g0_db" = [-60.0, 5000.0]', "sweep.channel.g0_db", "must lie in"),
-    ("[uav]\nstart_m = [1e300, 0.0, 700.0]", "uav.start_m[0]", "its square must be a finite number"),
+    (
+        "[uav]\nstart_m = [1e300, 0.0, 700.0]",
+        "uav.start_m[0]",
+        "its square must be a finite number",
+    ),
     ("[[users]]\nposition_m = [0.0, -1e200]", "users[0].position_m[1]", "at most 1e+150"),
     ("[eavesdropper]\nposition_m = [1e151, 0.0]", "eavesdropper.position_m[0]", "at most 1e+150"),
     ("[disturbance]\nwind_mps = [0.0, 1e160, 0.0]", "disturbance.wind_mps[1]", "at most 1e+150"),
@@ -160,7 +174,9 @@ CANNOT_WORK = [
 ]
 
 
-@pytest.mark.parametrize(("text", "key", "reason"), CANNOT_WORK, ids=[c[1] + ":" + c[0][-8:] for c in CANNOT_WORK])
+@pytest.mark.parametrize(
+    ("text", "key", "reason"), CANNOT_WORK, ids=[c[1] + ":" + c[0][-8:] for c in CANNOT_WORK]
+)
 def test_values_that_cannot_work_are_rejected_naming_the_key(tmp_path, text, key, reason):
     path = tmp_path / "db.toml"
     path.write_text(text)
@@ -172,17 +188,22 @@ def test_values_that_cannot_work_are_rejected_naming_the_key(tmp_path, text, key
     assert written(out) == []
 
 
-@pytest.mark.parametrize(("axis", "expected"), [
-    ([1e300, 0.0, 1e300], [math.sqrt(0.5), 0.0, math.sqrt(0.5)]),  # the squares overflow
-    ([1e-320, 0.0, 0.0], [1.0, 0.0, 0.0]),  # the squares underflow to zero
-])
+@pytest.mark.parametrize(
+    ("axis", "expected"),
+    [
+        ([1e300, 0.0, 1e300], [math.sqrt(0.5), 0.0, math.sqrt(0.5)]),  # the squares overflow
+        ([1e-320, 0.0, 0.0], [1.0, 0.0, 0.0]),  # the squares underflow to zero
+    ],
+)
 def test_array_axis_is_normalised_without_overflow(tmp_path, axis, expected):
     path = tmp_path / "axis.toml"
-    path.write_text(f"[uav]\narray_axis = {hostile._value(axis)}\n"
-                    "[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n")
+    path.write_text(
+        f"[uav]\narray_axis = {hostile._value(axis)}\n"
+        "[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n"
+    )
     result = invoke("validate", path)
     assert result.exit_code == 0, result.output
-    resolved = tomllib.loads(result.stdout[:result.stdout.index("\n[disturbance]")])
+    resolved = tomllib.loads(result.stdout[: result.stdout.index("\n[disturbance]")])
     assert resolved["uav"]["array_axis"] == pytest.approx(expected)
 
 
@@ -196,5 +217,7 @@ def test_the_mutations_reach_every_key():
             assert ("users",) in covered
         else:
             assert (key,) in covered, key
-    text = hostile.to_toml(hostile.mutate(hostile.BASE, "set", ("uav", "goal_m"), {"x": [1.0, math.nan]}))
+    text = hostile.to_toml(
+        hostile.mutate(hostile.BASE, "set", ("uav", "goal_m"), {"x": [1.0, math.nan]})
+    )
     assert tomllib.loads(text)["uav"]["goal_m"]["x"][0] == 1.0

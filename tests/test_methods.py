@@ -41,15 +41,19 @@ def test_bcd_and_offline_drift_under_unforecast_wind(wind_results):
     scenario, results = wind_results
     online = results["online_mpc"].case["final_distance_m"]
     assert results["bcd"].case["final_distance_m"] > max(2 * online, scenario.mpc.goal_tolerance_m)
-    assert results["offline_mpc"].case["final_distance_m"] > max(2 * online, scenario.mpc.goal_tolerance_m)
+    assert results["offline_mpc"].case["final_distance_m"] > max(
+        2 * online, scenario.mpc.goal_tolerance_m
+    )
     assert not results["bcd"].case["reached_goal"]
 
 
 def test_offline_mpc_with_exact_forecast_reproduces_online():
     base = load_scenario(SCENARIO)
     scenario = dataclasses.replace(
-        base, methods=("online_mpc", "offline_mpc"),
-        disturbance=dataclasses.replace(base.disturbance, forecast="exact"))
+        base,
+        methods=("online_mpc", "offline_mpc"),
+        disturbance=dataclasses.replace(base.disturbance, forecast="exact"),
+    )
     results = {c.method: run_case(c) for c in expand_cases(scenario)}
     on, off = results["online_mpc"], results["offline_mpc"]
     assert on.case["n_slots"] == off.case["n_slots"]

@@ -7,7 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavsec_cli.model.channel import ChannelParams, channel_rows, gram, noise_power_w, path_gain, steering_rows
+from uavsec_cli.model.channel import (
+    ChannelParams,
+    channel_rows,
+    gram,
+    noise_power_w,
+    path_gain,
+    steering_rows,
+)
 from uavsec_cli.model.motion import MotionLimits, motion_violation, propagate
 from uavsec_cli.model.power import (
     PropulsionParams,
@@ -33,7 +40,9 @@ def test_hover_power_table_one():
 
 def test_hover_induced_power_zeng_xu_zhang_2019():
     """Zeng, Xu, Zhang (2019): W = 20 N, rho = 1.225, S = 0.503 m^2 -> P_i = 80.57 W."""
-    params = PropulsionParams(weight_n=20.0, air_density=1.225, rotor_area_m2=0.503, profile_drag=0.0)
+    params = PropulsionParams(
+        weight_n=20.0, air_density=1.225, rotor_area_m2=0.503, profile_drag=0.0
+    )
     assert hover_power(params) == pytest.approx(80.57, abs=0.01)
     assert params.hover_speed == pytest.approx(4.03, abs=0.01)
 
@@ -44,15 +53,23 @@ def test_power_hand_example_level_flight():
     Vh = 4.0
     induced = W**2 / (np.sqrt(2) * rho * S) * (25.0 + np.sqrt(625.0 + 4 * Vh**4)) ** -0.5
     drag = zeta * rho * S / 8.0 * 125.0
-    assert propulsion_power(np.array([3.0, 4.0, 0.0]), TABLE_I) == pytest.approx(induced + drag, rel=1e-12)
+    assert propulsion_power(np.array([3.0, 4.0, 0.0]), TABLE_I) == pytest.approx(
+        induced + drag, rel=1e-12
+    )
     # climbing adds W v_z, descending subtracts it (can go negative: the paper's model)
-    assert propulsion_power(np.array([3.0, 4.0, 2.0]), TABLE_I) == pytest.approx(induced + drag + 2 * W, rel=1e-12)
+    assert propulsion_power(np.array([3.0, 4.0, 2.0]), TABLE_I) == pytest.approx(
+        induced + drag + 2 * W, rel=1e-12
+    )
     assert propulsion_power(np.array([0.0, 0.0, -30.0]), TABLE_I) < 0.0
 
 
 speed_h = st.floats(-120.0, 120.0, allow_nan=False)
 speed_z = st.floats(-30.0, 30.0, allow_nan=False)
-velocity = st.tuples(speed_h, speed_h, speed_z).map(np.array).filter(lambda v: np.hypot(v[0], v[1]) <= 120.0)
+velocity = (
+    st.tuples(speed_h, speed_h, speed_z)
+    .map(np.array)
+    .filter(lambda v: np.hypot(v[0], v[1]) <= 120.0)
+)
 params_st = st.builds(
     PropulsionParams,
     weight_n=st.floats(5.0, 100.0),
@@ -74,7 +91,8 @@ def test_power_upper_bound_holds(v, v_n, params):
 @given(v_n=velocity, params=st.one_of(st.just(TABLE_I), params_st))
 def test_power_upper_bound_tight_at_expansion_point(v_n, params):
     assert float(power_upper_bound(v_n, v_n, params)) == pytest.approx(
-        float(propulsion_power(v_n, params)), rel=1e-10, abs=1e-9)
+        float(propulsion_power(v_n, params)), rel=1e-10, abs=1e-9
+    )
 
 
 def test_power_upper_bound_vectorised():
@@ -84,7 +102,9 @@ def test_power_upper_bound_vectorised():
     ub = power_upper_bound(v, v_n, TABLE_I)
     assert ub.shape == (20,)
     assert np.all(ub >= propulsion_power(v, TABLE_I) - 1e-9)
-    np.testing.assert_allclose(power_upper_bound(v_n, v_n, TABLE_I), propulsion_power(v_n, TABLE_I), rtol=1e-12)
+    np.testing.assert_allclose(
+        power_upper_bound(v_n, v_n, TABLE_I), propulsion_power(v_n, TABLE_I), rtol=1e-12
+    )
 
 
 vh = st.tuples(speed_h, speed_h).map(np.array)
@@ -110,20 +130,32 @@ def test_g_convex_and_tangent_below(a, b, t, Vh):
 def test_g_gradient_matches_finite_difference(b, Vh, seed):
     _, grad = g_tangent_at(b, Vh)
     eps = 1e-5 * max(1.0, np.linalg.norm(b))
-    fd = np.array([(_g(np.sum((b + eps * e) ** 2), Vh) - _g(np.sum((b - eps * e) ** 2), Vh)) / (2 * eps)
-                   for e in np.eye(2)])
+    fd = np.array(
+        [
+            (_g(np.sum((b + eps * e) ** 2), Vh) - _g(np.sum((b - eps * e) ** 2), Vh)) / (2 * eps)
+            for e in np.eye(2)
+        ]
+    )
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6 * max(1.0, np.abs(fd).max()))
 
 
 # ---------------------------------------------------------------- channel (eq. 8-11)
 
-pos_q = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000), st.floats(100, 1000)).map(np.array)
+pos_q = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000), st.floats(100, 1000)).map(
+    np.array
+)
 pos_p = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)).map(np.array)
 
 
 @settings(max_examples=200, deadline=None)
-@given(q=pos_q, p=pos_p, N=st.integers(1, 8), alpha=st.floats(2.0, 4.0), g0_db=st.floats(-80, -30),
-       s=st.floats(0.1, 1.0))
+@given(
+    q=pos_q,
+    p=pos_p,
+    N=st.integers(1, 8),
+    alpha=st.floats(2.0, 4.0),
+    g0_db=st.floats(-80, -30),
+    s=st.floats(0.1, 1.0),
+)
 def test_channel_gain_and_unit_modulus(q, p, N, alpha, g0_db, s):
     params = ChannelParams(antennas=N, spacing_wavelengths=s, g0_db=g0_db)
     d = np.linalg.norm(np.array([p[0], p[1], 0.0]) - q)
@@ -136,12 +168,16 @@ def test_channel_gain_and_unit_modulus(q, p, N, alpha, g0_db, s):
     # gram: |h^H w|^2 = Tr(H w w^H)
     w = np.arange(1, N + 1) * (1 + 0.5j)
     H = gram(row)
-    assert np.abs(row @ w) ** 2 == pytest.approx(np.real(np.trace(H @ np.outer(w, np.conj(w)))), rel=1e-10)
+    assert np.abs(row @ w) ** 2 == pytest.approx(
+        np.real(np.trace(H @ np.outer(w, np.conj(w)))), rel=1e-10
+    )
 
 
 def test_steering_sign_convention_hand_example():
     """Array along x, node at +x of the UAV: sin(theta) = 400/500 = 0.8 > 0 (docs/model.md, "Channels")."""
-    params = ChannelParams(antennas=4, spacing_wavelengths=0.5, array_axis=(1.0, 0.0, 0.0), g0_db=-60.0)
+    params = ChannelParams(
+        antennas=4, spacing_wavelengths=0.5, array_axis=(1.0, 0.0, 0.0), g0_db=-60.0
+    )
     q = np.array([0.0, 0.0, 300.0])
     p = np.array([400.0, 0.0])
     a = steering_rows(q, p, params)
@@ -154,10 +190,13 @@ def test_steering_sign_convention_hand_example():
     assert b[1] == pytest.approx(-0.8090169943749475 + 0.5877852522924731j, abs=1e-12)
     # the amplitude: sqrt(g0 d^-alpha) with d = 500 m, alpha = 2
     row = channel_rows(q, p, 2.0, params)
-    assert row[1] == pytest.approx(np.sqrt(1e-6 / 500.0**2) * (-0.8090169943749475 - 0.5877852522924731j),
-                                   rel=1e-12)
+    assert row[1] == pytest.approx(
+        np.sqrt(1e-6 / 500.0**2) * (-0.8090169943749475 - 0.5877852522924731j), rel=1e-12
+    )
     # a node broadside to the array (along y) has sin(theta) = 0: all ones
-    np.testing.assert_allclose(steering_rows(q, np.array([0.0, 400.0]), params), np.ones(4), atol=1e-12)
+    np.testing.assert_allclose(
+        steering_rows(q, np.array([0.0, 400.0]), params), np.ones(4), atol=1e-12
+    )
 
 
 def test_steering_array_axis_y():
@@ -217,7 +256,9 @@ def test_secrecy_is_positive_part():
     w = np.vstack([W1, W2])
     R, C, Rs = rates_vectors(rows, H2, w, MV, SIGMA2, SIGMA_E2)
     # g = h2: g.w1 -> 4, g.w2 -> 1, g.m -> 0.5
-    np.testing.assert_allclose(C, [np.log2(1 + 4 / (0.5 + 0.5)), np.log2(1 + 1 / (0.5 + 0.5))], rtol=1e-12)
+    np.testing.assert_allclose(
+        C, [np.log2(1 + 4 / (0.5 + 0.5)), np.log2(1 + 1 / (0.5 + 0.5))], rtol=1e-12
+    )
     assert np.all(R < C)
     np.testing.assert_array_equal(Rs, [0.0, 0.0])
 
@@ -258,7 +299,9 @@ def test_propagate_hand_example():
 
 
 def test_motion_violation_hand_example():
-    lim = MotionLimits(slot_s=2.0, v_max_mps=10.0, u_max_mps=1.0, a_max_mps2=2.0, z_min_m=500.0, z_max_m=900.0)
+    lim = MotionLimits(
+        slot_s=2.0, v_max_mps=10.0, u_max_mps=1.0, a_max_mps2=2.0, z_min_m=500.0, z_max_m=900.0
+    )
     v_prev = np.array([10.0, 0.0, 0.0])
     # slot 0: speed 12 (+2), |vz| 0, |dv| = 2 <= 4      -> 2
     # slot 1: speed 12 (+2), |vz| 9 (+8), |dv| = 9 (+5)  -> 8
@@ -268,11 +311,17 @@ def test_motion_violation_hand_example():
     pos = np.array([[0.0, 0.0, 490.0], [0.0, 0.0, 920.0]])
     np.testing.assert_allclose(motion_violation(v, v_prev, lim, pos), [10.0, 20.0])
     # the acceleration against v_prev: from rest to 6 m/s in one 2 s slot at 2 m/s^2 -> 2 over
-    np.testing.assert_allclose(motion_violation(np.array([[6.0, 0.0, 0.0]]), np.zeros(3), lim), [2.0])
+    np.testing.assert_allclose(
+        motion_violation(np.array([[6.0, 0.0, 0.0]]), np.zeros(3), lim), [2.0]
+    )
     # all limits hold
     ok = np.array([[8.0, 0.0, 0.5], [8.0, 3.0, -0.5]])
-    np.testing.assert_array_equal(motion_violation(ok, np.array([6.0, 0.0, 0.0]), lim,
-                                                   np.array([[0, 0, 600.0], [0, 0, 700.0]])), [0.0, 0.0])
+    np.testing.assert_array_equal(
+        motion_violation(
+            ok, np.array([6.0, 0.0, 0.0]), lim, np.array([[0, 0, 600.0], [0, 0, 700.0]])
+        ),
+        [0.0, 0.0],
+    )
 
 
 @settings(max_examples=30, deadline=None)

@@ -95,8 +95,10 @@ def test_missing_figures_are_listed_and_the_others_drawn(tmp_path):
     lines = result.stderr.splitlines()
     assert len(lines) == 6
     for fig in ("fig3", "fig4", "fig5", "fig7", "fig8", "fig9"):
-        assert any(line.startswith(f"{fig}: no results") and f"(run scenarios/{fig}.toml)" in line
-                   for line in lines)
+        assert any(
+            line.startswith(f"{fig}: no results") and f"(run scenarios/{fig}.toml)" in line
+            for line in lines
+        )
 
 
 def test_asked_for_figure_without_results_exits_2(tmp_path):
@@ -124,10 +126,13 @@ def test_bad_results_dir_exits_2(tmp_path, make):
     assert not (tmp_path / "figures").exists()
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--figure", "fig1"], "--figure"),
-    (["--format", "svg"], "--format"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--figure", "fig1"], "--figure"),
+        (["--format", "svg"], "--format"),
+    ],
+)
 def test_bad_options_exit_2(results, tmp_path, args, words):
     result = invoke(results, *args, "--out", tmp_path / "f")
     assert result.exit_code == 2
@@ -141,7 +146,9 @@ def test_results_naming_no_figure_get_the_standard_report(tmp_path):
     result = invoke(parent, "--out", tmp_path / "f")
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (tmp_path / "f" / "plain").iterdir()) == [
-        "time_series.png", "trajectories.png"]
+        "time_series.png",
+        "trajectories.png",
+    ]
     assert result.stderr == ""  # no notes about the paper's figures for a user's own results
 
 
@@ -189,8 +196,10 @@ def test_an_incomplete_folder_is_drawn_with_a_warning_and_n_of_m_in_the_footer(t
     result = invoke(root, "--figure", "fig6", "--out", tmp_path / "f")
     assert result.exit_code == 0, result.output
     assert_not_blank(tmp_path / "f" / "fig6.png")
-    assert result.stderr == (f"warning: fig6: {root} holds 3 of {len(cases)} cases (the run is "
-                             "incomplete or still going); drawing those\n")
+    assert result.stderr == (
+        f"warning: fig6: {root} holds 3 of {len(cases)} cases (the run is "
+        "incomplete or still going); drawing those\n"
+    )
     loaded = plot_data.load_results(root)
     assert f"incomplete: 3 of {len(cases)} cases stored" in figures._footer_text(loaded)
     complete = plot_data.load_results(doubles.build_fig6(tmp_path / "whole"))
@@ -229,12 +238,21 @@ def test_drawing_bug_exits_1_with_a_log(results, tmp_path, monkeypatch):
 
 
 def test_trajectory_ends_where_the_last_slot_leads():
-    slots = pd.DataFrame({
-        "slot": [1, 0], "t_s": [10.0, 0.0],
-        "x_m": [150.0, 0.0], "y_m": [0.0, 0.0], "z_m": [700.0, 700.0],
-        "vx_mps": [15.0, 15.0], "vy_mps": [0.0, 0.0], "vz_mps": [1.0, 0.0],
-        "dx_m": [2.0, 0.0], "dy_m": [-1.0, 0.0], "dz_m": [0.5, 0.0],
-    })
+    slots = pd.DataFrame(
+        {
+            "slot": [1, 0],
+            "t_s": [10.0, 0.0],
+            "x_m": [150.0, 0.0],
+            "y_m": [0.0, 0.0],
+            "z_m": [700.0, 700.0],
+            "vx_mps": [15.0, 15.0],
+            "vy_mps": [0.0, 0.0],
+            "vz_mps": [1.0, 0.0],
+            "dx_m": [2.0, 0.0],
+            "dy_m": [-1.0, 0.0],
+            "dz_m": [0.5, 0.0],
+        }
+    )
     tr = plot_data.trajectory_from_slots("c", slots, slot_s=10.0)
     np.testing.assert_allclose(tr.q_m, [[0, 0, 700], [150, 0, 700], [302, -1, 710.5]])
     np.testing.assert_allclose(tr.t_s, [0, 10, 20])
@@ -243,8 +261,9 @@ def test_trajectory_ends_where_the_last_slot_leads():
 
 def test_stack_holds_short_trajectories_at_their_end():
     a = plot_data.Trajectory("a", np.array([0.0, 10.0]), np.array([[0, 0, 0], [1, 0, 0]], float))
-    b = plot_data.Trajectory("b", np.array([0.0, 10.0, 20.0]),
-                             np.array([[0, 0, 0], [2, 0, 0], [4, 0, 0]], float))
+    b = plot_data.Trajectory(
+        "b", np.array([0.0, 10.0, 20.0]), np.array([[0, 0, 0], [2, 0, 0], [4, 0, 0]], float)
+    )
     t, q = plot_data.stack_trajectories([a, b], 10.0)
     np.testing.assert_allclose(t, [0, 10, 20])
     np.testing.assert_allclose(q[0, :, 0], [0, 1, 1])
@@ -255,7 +274,11 @@ def test_load_results_and_case_trajectories(results):
     loaded = plot_data.load_results(results / "fig4")
     assert loaded.figure == "fig4" and loaded.swept_keys == ["disturbance.forecast"]
     # offline_mpc per forecast and seed; bcd and online_mpc once per seed (they ignore the forecast)
-    assert len(loaded.cases) == 2 * 2 + 2 + 2 and set(loaded.cases["method"]) == {"bcd", "offline_mpc", "online_mpc"}
+    assert len(loaded.cases) == 2 * 2 + 2 + 2 and set(loaded.cases["method"]) == {
+        "bcd",
+        "offline_mpc",
+        "online_mpc",
+    }
     for case_id in loaded.cases["case_id"]:
         tr = loaded.trajectory(case_id)
         final = loaded.cases.set_index("case_id").loc[case_id, "final_distance_m"]
@@ -301,13 +324,17 @@ def test_real_tiny_cases_plot(tmp_path):
     base = Scenario(
         uav=UAV(start_m=(0.0, 0.0, 600.0), goal_m=(900.0, 0.0, 600.0), antennas=2),
         users=(User((300.0, 150.0)), User((700.0, -150.0))),
-        mpc=MPC(horizon=1, inner_iterations=2, max_slots=8), bcd=BCD(slots=8),
+        mpc=MPC(horizon=1, inner_iterations=2, max_slots=8),
+        bcd=BCD(slots=8),
         disturbance=Disturbance(model="gaussian", std_m=3.0),
     )
     parent = tmp_path / "results"
     doubles.write_store(parent, dataclasses.replace(base, name="fig2", figure="fig2"), run_case)
-    doubles.write_store(parent, dataclasses.replace(base, name="fig4", figure="fig4",
-                                                    methods=("online_mpc", "bcd")), run_case)
+    doubles.write_store(
+        parent,
+        dataclasses.replace(base, name="fig4", figure="fig4", methods=("online_mpc", "bcd")),
+        run_case,
+    )
     out = tmp_path / "figures"
     result = invoke(parent, "--out", out)
     assert result.exit_code == 0, result.output
@@ -320,20 +347,34 @@ def test_real_tiny_cases_plot(tmp_path):
 def test_flights_that_did_not_arrive_are_marked(tmp_path):
     """Every trajectory figure draws the not-arrived marker (and its legend entry) for such flights."""
     parent = tmp_path / "results"
-    sc = dataclasses.replace(Scenario(name="fig5", figure="fig5"), seeds=(0, 1),
-                             disturbance=Disturbance(model="gaussian"),
-                             sweep=(("disturbance.std_m", (0.0, 5.0)),))
+    sc = dataclasses.replace(
+        Scenario(name="fig5", figure="fig5"),
+        seeds=(0, 1),
+        disturbance=Disturbance(model="gaussian"),
+        sweep=(("disturbance.std_m", (0.0, 5.0)),),
+    )
     # Flown open loop under a drift, the disturbed flights end far from the goal.
-    doubles.write_store(parent, sc, lambda c: doubles.synthetic_case(
-        c, drift=4.0 * c.scenario.disturbance.std_m, closed_loop=c.scenario.disturbance.std_m == 0))
+    doubles.write_store(
+        parent,
+        sc,
+        lambda c: doubles.synthetic_case(
+            c,
+            drift=4.0 * c.scenario.disturbance.std_m,
+            closed_loop=c.scenario.disturbance.std_m == 0,
+        ),
+    )
     loaded = plot_data.load_results(parent / "fig5")
     missed = loaded.cases[~loaded.cases.reached_goal]
     assert 0 < len(missed) < len(loaded.cases)
-    assert {tr.case_id for tr in (loaded.trajectory(c) for c in loaded.cases.case_id) if not tr.arrived} \
-        == set(missed.case_id)
+    assert {
+        tr.case_id for tr in (loaded.trajectory(c) for c in loaded.cases.case_id) if not tr.arrived
+    } == set(missed.case_id)
     fig = figures.draw("fig5", loaded)
-    labels = [t.get_text() for leg in fig.legends + [a.get_legend() for a in fig.axes if a.get_legend()]
-              for t in leg.get_texts()]
+    labels = [
+        t.get_text()
+        for leg in fig.legends + [a.get_legend() for a in fig.axes if a.get_legend()]
+        for t in leg.get_texts()
+    ]
     for sub in fig.subfigs:
         labels += [t.get_text() for leg in sub.legends for t in leg.get_texts()]
     assert any(label.startswith("did not arrive") for label in labels), labels

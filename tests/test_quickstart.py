@@ -6,14 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracle import recompute_slot
 from typer.testing import CliRunner
 
 from uavsec_cli.cli import app
 from uavsec_cli.records import TABLES
 from uavsec_cli.scenario import expand_cases, load_scenario
 from uavsec_cli.store import read_table
-
-from oracle import recompute_slot
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICKSTART = ROOT / "scenarios" / "quickstart.toml"
@@ -45,10 +44,16 @@ def test_goal_reached_within_tolerance(run):
     assert bool(case["reached_goal"])
     assert case["final_distance_m"] <= scenario.mpc.goal_tolerance_m
     last = t["slots"].iloc[-1]
-    end = np.array([last.x_m + last.vx_mps * scenario.limits.slot_s + last.dx_m,
-                    last.y_m + last.vy_mps * scenario.limits.slot_s + last.dy_m,
-                    last.z_m + last.vz_mps * scenario.limits.slot_s + last.dz_m])
-    assert np.linalg.norm(end - np.array(scenario.uav.goal_m)) == pytest.approx(case["final_distance_m"])
+    end = np.array(
+        [
+            last.x_m + last.vx_mps * scenario.limits.slot_s + last.dx_m,
+            last.y_m + last.vy_mps * scenario.limits.slot_s + last.dy_m,
+            last.z_m + last.vz_mps * scenario.limits.slot_s + last.dz_m,
+        ]
+    )
+    assert np.linalg.norm(end - np.array(scenario.uav.goal_m)) == pytest.approx(
+        case["final_distance_m"]
+    )
 
 
 def test_stored_rates_and_powers_equal_exact_recompute(run):
@@ -109,15 +114,21 @@ def test_timing_columns_are_honest(run):
     assert np.all(s.step_wall_s >= s.solver_s)
     assert np.all(s.solver_s > 0)
     per_slot = it.groupby("slot").solver_s.sum()
-    assert np.allclose(per_slot.to_numpy(), s.set_index("slot").solver_s.loc[per_slot.index].to_numpy())
+    assert np.allclose(
+        per_slot.to_numpy(), s.set_index("slot").solver_s.loc[per_slot.index].to_numpy()
+    )
 
 
 def test_start_equal_to_goal_is_valid_and_flies_no_slot(tmp_path):
     """Degenerate but valid geometry: the UAV is already at q_B, so no slot is flown."""
     path = tmp_path / "same.toml"
-    path.write_text('name = "same"\n[uav]\nstart_m = [0.0, 0.0, 700.0]\ngoal_m = [0.0, 0.0, 700.0]\n'
-                    '[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n')
-    result = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "r"), "--workers", "1"])
+    path.write_text(
+        'name = "same"\n[uav]\nstart_m = [0.0, 0.0, 700.0]\ngoal_m = [0.0, 0.0, 700.0]\n'
+        "[[users]]\nposition_m = [600.0, 300.0]\n[eavesdropper]\nposition_m = [900.0, 250.0]\n"
+    )
+    result = CliRunner().invoke(
+        app, ["run", str(path), "--out", str(tmp_path / "r"), "--workers", "1"]
+    )
     assert result.exit_code == 0, result.output
     cases = read_table(tmp_path / "r" / "same", "cases")
     assert cases.n_slots.tolist() == [0] and bool(cases.reached_goal.iloc[0])

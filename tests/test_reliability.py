@@ -14,9 +14,9 @@ import cvxpy as cp
 import numpy as np
 import pandas as pd
 import pytest
+from oracle import recompute_slot
 from typer.testing import CliRunner
 
-from oracle import recompute_slot
 from uavsec_cli import cli_run, store
 from uavsec_cli.cli import app
 from uavsec_cli.control import case_runner
@@ -49,15 +49,42 @@ inner_iterations = {rounds}
 max_slots = {max_slots}
 {mpc}
 """
-FAILED_ALL = "failed: CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError, SCS:SolverError"
+FAILED_ALL = (
+    "failed: CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError, SCS:SolverError"
+)
 
 
-def scenario_text(name="tiny", seeds="[0]", goal_x=900.0, user=(300.0, 100.0), eve=(600.0, -100.0),
-                  limits="", rounds=2, max_slots=3, extra="", z=600.0, mpc="") -> str:
+def scenario_text(
+    name="tiny",
+    seeds="[0]",
+    goal_x=900.0,
+    user=(300.0, 100.0),
+    eve=(600.0, -100.0),
+    limits="",
+    rounds=2,
+    max_slots=3,
+    extra="",
+    z=600.0,
+    mpc="",
+) -> str:
     """A one-user, two-antenna scenario flying along the x axis at altitude ``z``."""
-    return TINY.format(name=name, seeds=seeds, goal_x=goal_x, user_x=user[0], user_y=user[1],
-                       eve_x=eve[0], eve_y=eve[1], limits=limits, rounds=rounds,
-                       max_slots=max_slots, z=z, mpc=mpc) + extra
+    return (
+        TINY.format(
+            name=name,
+            seeds=seeds,
+            goal_x=goal_x,
+            user_x=user[0],
+            user_y=user[1],
+            eve_x=eve[0],
+            eve_y=eve[1],
+            limits=limits,
+            rounds=rounds,
+            max_slots=max_slots,
+            z=z,
+            mpc=mpc,
+        )
+        + extra
+    )
 
 
 def run(tmp_path, text: str, *extra):
@@ -65,7 +92,9 @@ def run(tmp_path, text: str, *extra):
     path = tmp_path / "scenario.toml"
     path.write_text(text)
     out = tmp_path / "results"
-    result = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--workers", "1", *extra])
+    result = CliRunner().invoke(
+        app, ["run", str(path), "--out", str(out), "--workers", "1", *extra]
+    )
     scenario = load_scenario(path)
     root = out / scenario.name
     tables = {t: store.read_table(root, t) for t in TABLES} if root.is_dir() else {}
@@ -112,7 +141,9 @@ IMPOSSIBLE = {
     # R_min = 30 bps/Hz needs an SNR of 2^30: far beyond 1 W at 600 m.
     "r_min-30-at-1W": dict(limits="p_tx_max_w = 1.0\nr_min_bps_hz = 30.0"),
     # The eavesdropper sits on the user: any beam the user hears, it hears (C_e <= 0 means no beam).
-    "r_max-0-eve-on-user": dict(limits="r_max_bps_hz = 0.0\nr_min_bps_hz = 0.5", eve=(300.0, 100.0)),
+    "r_max-0-eve-on-user": dict(
+        limits="r_max_bps_hz = 0.0\nr_min_bps_hz = 0.5", eve=(300.0, 100.0)
+    ),
 }
 
 
@@ -126,18 +157,32 @@ def test_impossible_demands_finish_infeasible_and_are_flagged(tmp_path, demand):
     lim = scenario.limits
     for _, row in slots.iterrows():  # max_violation is the worst exact-model violation
         R, C, _, p_fly, p_tx, p_an = recompute_slot(row, expand_cases(scenario)[0].scenario)
-        worst = max(lim.r_min_bps_hz - R.min(), C.max() - lim.r_max_bps_hz,
-                    p_tx + p_an - lim.p_tx_max_w, p_tx + p_an + p_fly - lim.p_max_w, 0.0)
+        worst = max(
+            lim.r_min_bps_hz - R.min(),
+            C.max() - lim.r_max_bps_hz,
+            p_tx + p_an - lim.p_tx_max_w,
+            p_tx + p_an + p_fly - lim.p_max_w,
+            0.0,
+        )
         assert row.max_violation == pytest.approx(worst, rel=1e-9)
     assert case.status == "infeasible" and case.n_slots == 2
     assert (slots.status == "ok").all()  # every solve succeeded: the demand itself is impossible
     assert_exact_recompute(t, scenario)
     # The summary table names it, styled apart from "ok", and the count line says it too.
     assert "infeasible" in result.stdout
-    assert re.fullmatch(r"1 case: 1 infeasible (and arrived|and did not arrive \(\d+ m\))",
-                        result.stdout.rstrip().splitlines()[-1]), result.stdout
-    row = {"case_id": case.case_id, "method": case.method, "seed": 0, "status": case.status,
-           "reached_goal": case.reached_goal, **{k: case[k] for k in cli_run.SUMMARY_METRICS}, "swept": {}}
+    assert re.fullmatch(
+        r"1 case: 1 infeasible (and arrived|and did not arrive \(\d+ m\))",
+        result.stdout.rstrip().splitlines()[-1],
+    ), result.stdout
+    row = {
+        "case_id": case.case_id,
+        "method": case.method,
+        "seed": 0,
+        "status": case.status,
+        "reached_goal": case.reached_goal,
+        **{k: case[k] for k in cli_run.SUMMARY_METRICS},
+        "swept": {},
+    }
     table = cli_run.summary_table([row])
     status_cell = table.columns[3]._cells[0]
     assert str(status_cell) == "infeasible"
@@ -195,12 +240,17 @@ def iterations_of(t, stage):
 
 
 def test_first_clarabel_failure_falls_back_to_relaxed_clarabel(tmp_path, monkeypatch):
-    faults = Faults(monkeypatch, lambda stage, step, attempt: "raise" if stage == "P5" and attempt == 1 else None)
+    faults = Faults(
+        monkeypatch,
+        lambda stage, step, attempt: "raise" if stage == "P5" and attempt == 1 else None,
+    )
     result, _, t, scenario = run(tmp_path, scenario_text())
     assert result.exit_code == 0, result.output
     p5 = iterations_of(t, "P5")
     assert faults.injected == len(p5) > 0
-    assert set(p5.status) <= {f"{s} (CLARABEL after CLARABEL:SolverError)" for s in ("optimal", "optimal_inaccurate")}
+    assert set(p5.status) <= {
+        f"{s} (CLARABEL after CLARABEL:SolverError)" for s in ("optimal", "optimal_inaccurate")
+    }
     assert set(iterations_of(t, "P4").status) <= {"optimal", "optimal_inaccurate"}
     assert (t["slots"].status == "ok").all()  # a solve that a fallback rescued succeeded
     assert t["cases"].status.iloc[0] in ("ok", "infeasible")
@@ -208,19 +258,28 @@ def test_first_clarabel_failure_falls_back_to_relaxed_clarabel(tmp_path, monkeyp
 
 
 def test_every_clarabel_attempt_failing_falls_back_to_scs(tmp_path, monkeypatch):
-    Faults(monkeypatch, lambda stage, step, attempt: "raise" if stage == "P6" and attempt <= 3 else None)
+    Faults(
+        monkeypatch,
+        lambda stage, step, attempt: "raise" if stage == "P6" and attempt <= 3 else None,
+    )
     result, _, t, scenario = run(tmp_path, scenario_text(max_slots=2))
     assert result.exit_code == 0, result.output
     p6 = iterations_of(t, "P6")
-    assert all(s.endswith("(SCS after CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError)")
-               for s in p6.status)
+    assert all(
+        s.endswith("(SCS after CLARABEL:SolverError, CLARABEL:SolverError, CLARABEL:SolverError)")
+        for s in p6.status
+    )
     assert (t["slots"].status == "ok").all()
     assert_exact_recompute(t, scenario)
 
 
-def test_total_failure_keeps_the_previous_iterate_and_is_recorded_on_the_slot(tmp_path, monkeypatch):
+def test_total_failure_keeps_the_previous_iterate_and_is_recorded_on_the_slot(
+    tmp_path, monkeypatch
+):
     # Every attempt of the first two P5 solves (both rounds of slot 0) fails.
-    Faults(monkeypatch, lambda stage, step, attempt: "raise" if stage == "P5" and step <= 2 else None)
+    Faults(
+        monkeypatch, lambda stage, step, attempt: "raise" if stage == "P5" and step <= 2 else None
+    )
     result, root, t, scenario = run(tmp_path, scenario_text(rounds=2, max_slots=3))
     assert result.exit_code == 0, result.output
     it, slots, case = t["iterations"], t["slots"], t["cases"].iloc[0]
@@ -271,8 +330,12 @@ def test_slot_status_names_at_most_three_failures():
 
 def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monkeypatch):
     # The second P4 step of the run (slot 1 of seed 0) raises something no fallback handles.
-    Faults(monkeypatch, lambda stage, step, attempt: RuntimeError("injected crash")
-           if stage == "P4" and step == 2 else None)
+    Faults(
+        monkeypatch,
+        lambda stage, step, attempt: (
+            RuntimeError("injected crash") if stage == "P4" and step == 2 else None
+        ),
+    )
     result, root, t, scenario = run(tmp_path, scenario_text(seeds="[0, 1]", rounds=1, max_slots=3))
     assert result.exit_code == 0, result.output
     first, second = (c.case_id for c in expand_cases(scenario))
@@ -282,11 +345,16 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
     log = store.log_path(root, first).read_text()
     assert f"case {first} failed after 1 flown slots" in log
     assert "Traceback" in log and "RuntimeError: injected crash" in log
-    assert not store.log_path(root, second).exists() or "Traceback" not in store.log_path(root, second).read_text()
+    assert (
+        not store.log_path(root, second).exists()
+        or "Traceback" not in store.log_path(root, second).read_text()
+    )
     assert store.read_manifest(root)["cases"][first]["status"] == "failed"
     summary = result.stdout.rstrip().splitlines()[-1]
-    assert re.fullmatch(r"2 cases: 1 (ok|infeasible) (and arrived|(but|and) did not arrive \(\d+ m\)), 1 failed",
-                        summary), summary
+    assert re.fullmatch(
+        r"2 cases: 1 (ok|infeasible) (and arrived|(but|and) did not arrive \(\d+ m\)), 1 failed",
+        summary,
+    ), summary
     assert_exact_recompute(t, scenario)  # the slot flown before the crash is stored, and exact
 
 
@@ -307,7 +375,10 @@ def test_a_case_that_cannot_start_is_failed_and_the_sweep_goes_on(tmp_path, monk
     assert cases.loc[first, "status"] == "failed" and cases.loc[first, "n_slots"] == 0
     assert cases.loc[second, "status"] in ("ok", "infeasible")
     log = store.log_path(root, first).read_text()
-    assert f"case {first} failed (method=online_mpc, seed=0)" in log and "OverflowError: injected" in log
+    assert (
+        f"case {first} failed (method=online_mpc, seed=0)" in log
+        and "OverflowError: injected" in log
+    )
 
 
 # ----------------------------------------------------------------------------- solve_with_fallback
@@ -335,7 +406,9 @@ def test_fallback_is_used_after_a_solver_panic(monkeypatch):
 
     monkeypatch.setattr(base, "solve_attempt", solve)
     status, _, ok, solver = solve_with_fallback(problem, variables)
-    assert ok and solver == "CLARABEL" and status == "optimal (CLARABEL after CLARABEL:PanicException)"
+    assert (
+        ok and solver == "CLARABEL" and status == "optimal (CLARABEL after CLARABEL:PanicException)"
+    )
 
 
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, SystemExit])
@@ -373,8 +446,13 @@ def test_the_clarabel_attempt_matches_cvxpys_own_solve():
         assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
         assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
         for v in sub.problem.variables():
-            np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12,
-                                       err_msg=f"{method} {sub.stage} {v.name()}")
+            np.testing.assert_allclose(
+                ours[v.id],
+                v.value,
+                rtol=1e-9,
+                atol=1e-12,
+                err_msg=f"{method} {sub.stage} {v.name()}",
+            )
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -392,8 +470,10 @@ def test_a_non_finite_value_in_any_variable_fails_every_attempt(monkeypatch, bad
     monkeypatch.setattr(base, "solve_attempt", solve)
     status, _, ok, solver = solve_with_fallback(problem, variables)
     assert not ok and solver == ""
-    assert status == ("failed: CLARABEL:optimal but NaN/inf, CLARABEL:optimal but NaN/inf, "
-                      "CLARABEL:optimal but NaN/inf, SCS:optimal but NaN/inf")
+    assert status == (
+        "failed: CLARABEL:optimal but NaN/inf, CLARABEL:optimal but NaN/inf, "
+        "CLARABEL:optimal but NaN/inf, SCS:optimal but NaN/inf"
+    )
 
 
 def test_an_inaccurate_scs_point_outside_a_constraints_domain_is_not_used(monkeypatch):
@@ -418,6 +498,7 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
     for data, method, sub in every_subproblem():
         kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
         for var in sub.problem.variables():
+
             def solve(*args, _var=var):
                 out = real(*args)
                 if _var.value is not None:
@@ -455,8 +536,9 @@ DEGENERATE = {
     # start equal to goal: no slot is flown
     "start-is-goal": dict(goal_x=0.0),
     # the planned next position is exactly on a user (zero distance in P4's tangents)
-    "goal-on-a-user-at-ground-level": dict(goal_x=100.0, user=(100.0, 0.0), mpc="goal_tolerance_m = 1.0",
-                                           **GROUND),
+    "goal-on-a-user-at-ground-level": dict(
+        goal_x=100.0, user=(100.0, 0.0), mpc="goal_tolerance_m = 1.0", **GROUND
+    ),
     # the UAV starts on a user (zero distance in the channel)
     "start-on-a-user-at-ground-level": dict(user=(0.0, 0.0), **GROUND),
     # gains that underflow to zero: a path-loss exponent no channel has

@@ -34,9 +34,13 @@ def short_of_the_goal(case):
 @pytest.fixture(scope="module")
 def sweep_results(tmp_path_factory):
     parent = tmp_path_factory.mktemp("report") / "results"
-    sc = Scenario(name="mine", seeds=(0, 1), mpc=MPC(max_slots=40),
-                  disturbance=Disturbance(model="gaussian"),
-                  sweep=(("disturbance.std_m", (0.0, 10.0)), ("disturbance.model", ("gaussian", "wind"))))
+    sc = Scenario(
+        name="mine",
+        seeds=(0, 1),
+        mpc=MPC(max_slots=40),
+        disturbance=Disturbance(model="gaussian"),
+        sweep=(("disturbance.std_m", (0.0, 10.0)), ("disturbance.model", ("gaussian", "wind"))),
+    )
     return doubles.write_store(parent, sc, short_of_the_goal)
 
 
@@ -54,10 +58,15 @@ def test_plot_writes_the_standard_report(sweep_results, tmp_path):
 def test_report_option_draws_reports_for_paper_figure_folders_too(tmp_path):
     parent = tmp_path / "results"
     doubles.build_fig5(parent)
-    result = cli.invoke(app, ["plot", str(parent), "--report", "--out", str(tmp_path / "f"), "--format", "pdf"])
+    result = cli.invoke(
+        app, ["plot", str(parent), "--report", "--out", str(tmp_path / "f"), "--format", "pdf"]
+    )
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (tmp_path / "f" / "fig5").iterdir()) == [
-        "sweep.pdf", "time_series.pdf", "trajectories.pdf"]
+        "sweep.pdf",
+        "time_series.pdf",
+        "trajectories.pdf",
+    ]
     assert not (tmp_path / "f" / "fig5.pdf").exists()
 
 
@@ -78,10 +87,19 @@ def test_flights_that_did_not_arrive_are_marked(sweep_results):
     ends = [results.trajectory(cid).end for cid in missed["case_id"]]
     marks = [line for line in _lines(fig) if line.get_marker() == report.NOT_ARRIVED_MARKER]
     assert len(marks) == 2 * len(ends)  # top view and 3-D view
-    top = [np.array([line.get_xdata()[0], line.get_ydata()[0]]) for line in marks if line.axes.name != "3d"]
+    top = [
+        np.array([line.get_xdata()[0], line.get_ydata()[0]])
+        for line in marks
+        if line.axes.name != "3d"
+    ]
     for end in ends:
         assert any(np.allclose(p, end[:2]) for p in top)
-    labels = [t.get_text() for sub in (fig, *fig.subfigs) for legend in sub.legends for t in legend.get_texts()]
+    labels = [
+        t.get_text()
+        for sub in (fig, *fig.subfigs)
+        for legend in sub.legends
+        for t in legend.get_texts()
+    ]
     assert sum("did not arrive: 1 of 2" in t for t in labels) == 2
     sweep = report.sweep(results)
     rings = [line for line in _lines(sweep) if line.get_markerfacecolor() == "none"]
@@ -95,14 +113,20 @@ def test_sweep_panels_show_mean_and_range_over_seeds(sweep_results):
     axes = [ax for ax in fig.axes if ax.get_title() == "against disturbance.std_m"]
     assert axes  # a column per swept key
     # The mean drawn for std = 10 m, model gaussian equals the mean over its seeds.
-    column = [ax for ax in fig.axes if ax.get_subplotspec() is not None
-              and ax.get_subplotspec().colspan.start == 0]
+    column = [
+        ax
+        for ax in fig.axes
+        if ax.get_subplotspec() is not None and ax.get_subplotspec().colspan.start == 0
+    ]
     secrecy_ax = column[metric_names.index("mean_secrecy_bps_hz")]
     cases = results.cases
     sel = cases[(cases["disturbance.std_m"] == 10.0) & (cases["disturbance.model"] == "gaussian")]
     expected = sel["mean_secrecy_bps_hz"].mean()
-    drawn = [line.get_ydata() for line in secrecy_ax.get_lines() if line.get_marker() == "o"
-             and line.get_markerfacecolor() != "none"]
+    drawn = [
+        line.get_ydata()
+        for line in secrecy_ax.get_lines()
+        if line.get_marker() == "o" and line.get_markerfacecolor() != "none"
+    ]
     assert any(np.isclose(y[-1], expected) for y in drawn)
 
 

@@ -28,8 +28,16 @@ def sweep(out, case_fn, workers=1, force=False, scenario=None, cases=None, progr
     """run_sweep on the test scenario with the fixed scenario text."""
     scenario = scenario or make_scenario()
     cases = cases if cases is not None else make_cases(scenario)
-    return run_sweep(scenario, cases, out, case_fn, workers=workers, force=force,
-                     progress=progress, scenario_text=TEXT)
+    return run_sweep(
+        scenario,
+        cases,
+        out,
+        case_fn,
+        workers=workers,
+        force=force,
+        progress=progress,
+        scenario_text=TEXT,
+    )
 
 
 def tables(root) -> dict[str, pd.DataFrame]:
@@ -41,8 +49,10 @@ def assert_same_tables(a, b, drop=("peak_rss_mb",)):
     """Two results folders hold identical tables (list columns compared by value), measured memory aside."""
     ta, tb = tables(a), tables(b)
     for name in TABLES:
-        fa, fb = ta[name].drop(columns=list(drop), errors="ignore"), tb[name].drop(
-            columns=list(drop), errors="ignore")
+        fa, fb = (
+            ta[name].drop(columns=list(drop), errors="ignore"),
+            tb[name].drop(columns=list(drop), errors="ignore"),
+        )
         assert list(fa.columns) == list(fb.columns), name
         assert len(fa) == len(fb), name
         for col in fa.columns:
@@ -130,14 +140,18 @@ def test_rows_outside_the_contract_fail_the_case(tmp_path):
 def test_case_logs_are_stored(tmp_path):
     sweep(tmp_path, doubles.logging_case, cases=make_cases(make_scenario())[:2])
     for case in make_cases(make_scenario())[:2]:
-        assert store.log_path(tmp_path / "t", case.case_id).read_text() == f"log of {case.case_id}\n"
+        assert (
+            store.log_path(tmp_path / "t", case.case_id).read_text() == f"log of {case.case_id}\n"
+        )
 
 
 def test_on_slot_is_called_inline(tmp_path):
     seen = []
 
     def case_fn(case, on_slot=None):
-        return fake_case(case, on_slot=lambda i, n: (seen.append((i, n)), on_slot and on_slot(i, n)))
+        return fake_case(
+            case, on_slot=lambda i, n: (seen.append((i, n)), on_slot and on_slot(i, n))
+        )
 
     sweep(tmp_path, case_fn, cases=make_cases(make_scenario())[:1], progress=True)
     assert seen == [(0, 2), (1, 2)]
@@ -145,7 +159,9 @@ def test_on_slot_is_called_inline(tmp_path):
 
 def test_a_second_run_is_rejected_while_the_folder_is_locked(tmp_path):
     with store.locked(tmp_path / "t", "results/t"):
-        with pytest.raises(store.ResultsInUseError, match=rf"in use by another uavsec run \(pid {os.getpid()}\)"):
+        with pytest.raises(
+            store.ResultsInUseError, match=rf"in use by another uavsec run \(pid {os.getpid()}\)"
+        ):
             sweep(tmp_path, fake_case)
     assert not (tmp_path / "t" / "cases").exists()
 
@@ -234,7 +250,9 @@ def test_sigint_stops_a_pool_run_which_then_resumes_identically(tmp_path):
     worker_pids = {int(p.name.rsplit("-", 1)[1]) for p in marker.iterdir()}
     time.sleep(0.2)
     for pid in worker_pids:  # the workers are gone, not left computing
-        assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+        assert (
+            not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+        )
     recorder = doubles.Recorder()
     sweep(out, recorder)
     assert sorted(recorder.ids) == sorted({c.case_id for c in make_cases(make_scenario())} - done)
@@ -266,14 +284,25 @@ def test_sigint_guard_blocks_the_signal_in_new_threads_and_still_interrupts():
 
 
 def _failed_logs(root, rows):
-    return {r["case_id"]: store.log_path(root, r["case_id"]).read_text()
-            for r in rows if r["status"] == "failed"}
+    return {
+        r["case_id"]: store.log_path(root, r["case_id"]).read_text()
+        for r in rows
+        if r["status"] == "failed"
+    }
 
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_worker_that_dies_mid_case_is_that_case_failed_and_the_sweep_finishes(tmp_path, workers):
-    rows = run_sweep(make_scenario(), make_cases(make_scenario()), tmp_path, doubles.suicidal_case,
-                     workers=workers, isolate=True, progress=False, scenario_text=TEXT)
+    rows = run_sweep(
+        make_scenario(),
+        make_cases(make_scenario()),
+        tmp_path,
+        doubles.suicidal_case,
+        workers=workers,
+        isolate=True,
+        progress=False,
+        scenario_text=TEXT,
+    )
     root = tmp_path / "t"
     dead = {c.case_id for c in make_cases(make_scenario()) if c.seed == 1}
     logs = _failed_logs(root, rows)
@@ -307,8 +336,15 @@ def test_a_worker_killed_from_outside_fails_exactly_its_case(tmp_path):
     scenario = make_scenario(seeds=(0, 1))
     cases = make_cases(scenario)
     target = cases[1].case_id
-    rows = run_sweep(scenario, cases, tmp_path, doubles.MarkedSleeper(str(marker), target),
-                     workers=2, progress=False, scenario_text=TEXT)
+    rows = run_sweep(
+        scenario,
+        cases,
+        tmp_path,
+        doubles.MarkedSleeper(str(marker), target),
+        workers=2,
+        progress=False,
+        scenario_text=TEXT,
+    )
     killer.join()
     assert found[0].name.rsplit("-", 1)[0] == target
     logs = _failed_logs(tmp_path / "t", rows)
@@ -321,8 +357,16 @@ def test_a_case_beyond_max_memory_fails_with_memoryerror(tmp_path, workers):
     import resource
 
     before = resource.getrlimit(resource.RLIMIT_AS)
-    rows = run_sweep(make_scenario(), make_cases(make_scenario()), tmp_path, doubles.hungry_case,
-                     workers=workers, progress=False, scenario_text=TEXT, max_memory=2 * 2**30)
+    rows = run_sweep(
+        make_scenario(),
+        make_cases(make_scenario()),
+        tmp_path,
+        doubles.hungry_case,
+        workers=workers,
+        progress=False,
+        scenario_text=TEXT,
+        max_memory=2 * 2**30,
+    )
     assert resource.getrlimit(resource.RLIMIT_AS) == before  # inline: the limit was lifted again
     logs = _failed_logs(tmp_path / "t", rows)
     assert set(logs) == {c.case_id for c in make_cases(make_scenario()) if c.seed == 1}
@@ -331,7 +375,9 @@ def test_a_case_beyond_max_memory_fails_with_memoryerror(tmp_path, workers):
 
 
 def test_without_a_limit_the_hungry_double_does_not_fail(tmp_path):
-    rows = sweep(tmp_path, doubles.hungry_case)  # the 8 GB are only reserved: the limit is what fails it
+    rows = sweep(
+        tmp_path, doubles.hungry_case
+    )  # the 8 GB are only reserved: the limit is what fails it
     assert all(r["status"] == "ok" for r in rows)
 
 
@@ -349,8 +395,16 @@ def test_longest_cases_start_first_and_the_summary_keeps_the_scenario_order(tmp_
     assert [c.seed for c in order] == [2, 2, 1, 1, 0, 0]
     assert [c.case_id for c in order[::2]] == [cases[2].case_id, cases[1].case_id, cases[0].case_id]
     recorder = doubles.Recorder()
-    rows = run_sweep(make_scenario(), cases, tmp_path, recorder, workers=1, progress=False,
-                     scenario_text=TEXT, cost=lambda c: c.seed)
+    rows = run_sweep(
+        make_scenario(),
+        cases,
+        tmp_path,
+        recorder,
+        workers=1,
+        progress=False,
+        scenario_text=TEXT,
+        cost=lambda c: c.seed,
+    )
     assert recorder.ids == [c.case_id for c in order]
     assert [r["case_id"] for r in rows] == [c.case_id for c in cases]
 
@@ -365,8 +419,11 @@ def test_the_cost_estimate_ranks_long_cases_first():
     base = dataclasses.replace(Scenario(), methods=("online_mpc", "bcd"))
     online, bcd = expand_cases(base)
     assert flight_slots(base) == 11  # 3 km at 30 m/s in 10 s slots, plus the last one
-    at_goal = expand_cases(dataclasses.replace(base, uav=dataclasses.replace(
-        base.uav, goal_m=base.uav.start_m)))[0]
-    bigger = expand_cases(dataclasses.replace(base, uav=dataclasses.replace(base.uav, antennas=8)))[0]
+    at_goal = expand_cases(
+        dataclasses.replace(base, uav=dataclasses.replace(base.uav, goal_m=base.uav.start_m))
+    )[0]
+    bigger = expand_cases(dataclasses.replace(base, uav=dataclasses.replace(base.uav, antennas=8)))[
+        0
+    ]
     assert case_cost(bcd) > case_cost(online) > case_cost(at_goal)
     assert case_cost(bigger) > case_cost(online)

@@ -114,14 +114,18 @@ forecast = "mean"
 
 # The default users and eavesdropper, for fragments that do not place their own.
 PLACED = "".join(f"\n[[users]]\nposition_m = {list(u.position_m)}\n" for u in DEFAULT_USERS) + (
-    f"\n[eavesdropper]\nposition_m = {list(Scenario().eavesdropper.position_m)}\n")
+    f"\n[eavesdropper]\nposition_m = {list(Scenario().eavesdropper.position_m)}\n"
+)
 
 
 def placed(text: str) -> str:
     """``text`` with the default users and eavesdropper added where it has none."""
     data = tomllib.loads(text)
-    extra = "".join(f"\n[[users]]\nposition_m = {list(u.position_m)}\n" for u in DEFAULT_USERS) \
-        if "users" not in data else ""
+    extra = (
+        "".join(f"\n[[users]]\nposition_m = {list(u.position_m)}\n" for u in DEFAULT_USERS)
+        if "users" not in data
+        else ""
+    )
     if "eavesdropper" not in data:
         extra += f"\n[eavesdropper]\nposition_m = {list(Scenario().eavesdropper.position_m)}\n"
     return text + extra
@@ -147,7 +151,12 @@ def test_defaults_match_table_1():
     s = Scenario()
     assert s.limits.slot_s == 10.0
     assert (s.channel.alpha_user, s.channel.alpha_eve) == (2.3, 2.5)
-    assert (s.uav.weight_n, s.uav.air_density, s.uav.rotor_area_m2, s.uav.profile_drag) == (39.2, 1.225, 1.0, 0.08)
+    assert (s.uav.weight_n, s.uav.air_density, s.uav.rotor_area_m2, s.uav.profile_drag) == (
+        39.2,
+        1.225,
+        1.0,
+        0.08,
+    )
     assert (s.limits.v_max_mps, s.limits.u_max_mps, s.limits.a_max_mps2) == (120.0, 30.0, 8.0)
     assert (s.limits.z_min_m, s.limits.z_max_m) == (500.0, 900.0)
 
@@ -158,32 +167,60 @@ def test_a_file_with_users_and_eavesdropper_only_is_the_defaults(tmp_path):
     assert load_scenario(path) == Scenario()
 
 
-@pytest.mark.parametrize(("text", "key"), [
-    ("", "users"),
-    ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1.0, 2.0]", "users"),
-    ("[[users]]\nposition_m = [1.0, 2.0]", "eavesdropper"),
-    ("[[users]]\nposition_m = [1.0, 2.0]\n[eavesdropper]\n", "eavesdropper.position_m"),
-])
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("", "users"),
+        ("[mpc]\nhorizon = 2\n[eavesdropper]\nposition_m = [1.0, 2.0]", "users"),
+        ("[[users]]\nposition_m = [1.0, 2.0]", "eavesdropper"),
+        ("[[users]]\nposition_m = [1.0, 2.0]\n[eavesdropper]\n", "eavesdropper.position_m"),
+    ],
+)
 def test_no_users_or_no_eavesdropper_is_an_error_naming_it(text, key):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(tomllib.loads(text), "x.toml")
     assert info.value.key == key and "missing" in info.value.reason
     assert str(info.value).startswith(f"x.toml: {key}: missing")
 
+
 def test_full_file_sets_every_key():
     s = parse(FULL)
-    assert (s.name, s.figure, s.methods, s.seeds) == ("full-1.x", "fig6", ("online_mpc", "offline_mpc", "bcd"), (0, 7))
+    assert (s.name, s.figure, s.methods, s.seeds) == (
+        "full-1.x",
+        "fig6",
+        ("online_mpc", "offline_mpc", "bcd"),
+        (0, 7),
+    )
     assert s.uav.goal_m == (2500.0, 100.0, 650.0) and all(type(x) is float for x in s.uav.goal_m)
     assert s.uav.array_axis == (0.0, 1.0, 0.0)  # normalised
     assert s.users == (User((500.0, 200.0)), User((1000.0, -200.0)), User((1500.0, 200.0)))
-    assert s.weights.distance_form == "squared" and s.solver == dataclasses.replace(s.solver, reuse=False, method="vector")
+    assert s.weights.distance_form == "squared" and s.solver == dataclasses.replace(
+        s.solver, reuse=False, method="vector"
+    )
     assert s.disturbance.model == "wind" and s.disturbance.forecast == "mean"
-    assert s.sweep == (("mpc.horizon", (1, 3, 5)), ("limits.an_power_min_w", (0.0, 1.0)), ("users.count", (1, 3)))
+    assert s.sweep == (
+        ("mpc.horizon", (1, 3, 5)),
+        ("limits.an_power_min_w", (0.0, 1.0)),
+        ("users.count", (1, 3)),
+    )
     # every field differs from its default, so every key was read
-    for table in ("uav", "limits", "channel", "weights", "mpc", "bcd", "solver", "disturbance", "eavesdropper"):
+    for table in (
+        "uav",
+        "limits",
+        "channel",
+        "weights",
+        "mpc",
+        "bcd",
+        "solver",
+        "disturbance",
+        "eavesdropper",
+    ):
         ours, default = getattr(s, table), getattr(Scenario(), table)
         for f in dataclasses.fields(ours):
-            if (table, f.name) != ("weights", "transmit_power"):  # 0.0, the paper's value, on purpose
+            if (table, f.name) != (
+                "weights",
+                "transmit_power",
+            ):  # 0.0, the paper's value, on purpose
                 assert getattr(ours, f.name) != getattr(default, f.name), f"{table}.{f.name}"
 
 
@@ -322,7 +359,9 @@ def test_round_trip_random(name, start_xy, z, slot, horizon, secrecy, users, swe
 TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cs",)))
 
 
-@given(st.dictionaries(TEXT, st.one_of(finite, TEXT, st.booleans(), st.integers(-(2**63), 2**63 - 1))))
+@given(
+    st.dictionaries(TEXT, st.one_of(finite, TEXT, st.booleans(), st.integers(-(2**63), 2**63 - 1)))
+)
 def test_dumps_toml_round_trips_scalars(table):
     assert tomllib.loads(dumps_toml({"t": table})) == {"t": table}
 
@@ -340,7 +379,9 @@ def test_expansion_count_and_order():
     first = cases[0]
     assert first.swept == (("mpc.horizon", 1), ("limits.an_power_min_w", 0.0), ("users.count", 1))
     assert (first.method, first.seed) == ("online_mpc", 0)
-    assert [(c.method, c.seed) for c in cases[:6]] == [(m, seed) for m in s.methods for seed in s.seeds]
+    assert [(c.method, c.seed) for c in cases[:6]] == [
+        (m, seed) for m in s.methods for seed in s.seeds
+    ]
     assert cases[6].swept[-1] == ("users.count", 3)  # the last sweep key varies fastest
     assert all(c.scenario.sweep == () for c in cases)
     assert expand_cases(s) == cases  # deterministic
@@ -370,14 +411,17 @@ def test_case_ids_are_unique_and_short_hex():
 
 def test_case_id_is_stable():
     # A golden value: changing it orphans every stored result. (It changed when
-    # mpc.p4_slack_scale, mpc.power_bound and uav.descent_power were added: the flights changed too.)
+    # mpc.p4_slack_scale, mpc.power_bound and uav.descent_power were added: the flights changed
+    # too.)
     assert case_id(Scenario(), "online_mpc", 0) == "840a850950f6"
     assert [c.case_id for c in expand_cases(Scenario())] == ["840a850950f6"]
 
 
 def test_case_id_ignores_name_figure_and_listing_order():
     base = parse(FULL)
-    renamed = dataclasses.replace(base, name="other", figure="fig7", methods=base.methods[::-1], seeds=base.seeds[::-1])
+    renamed = dataclasses.replace(
+        base, name="other", figure="fig7", methods=base.methods[::-1], seeds=base.seeds[::-1]
+    )
     ids = {(c.method, c.seed, c.swept): c.case_id for c in expand_cases(base)}
     assert ids == {(c.method, c.seed, c.swept): c.case_id for c in expand_cases(renamed)}
 
@@ -416,7 +460,9 @@ wind_mps = [0.0, 4.0, 0.0]
 
 def test_a_key_a_method_ignores_does_not_repeat_its_cases():
     cases = expand_cases(parse(FORECAST_SWEEP))
-    by_method = {m: [c for c in cases if c.method == m] for m in ("bcd", "offline_mpc", "online_mpc")}
+    by_method = {
+        m: [c for c in cases if c.method == m] for m in ("bcd", "offline_mpc", "online_mpc")
+    }
     assert len(by_method["offline_mpc"]) == 3 * 2  # the forecast is offline_mpc's
     assert len(by_method["bcd"]) == len(by_method["online_mpc"]) == 2  # once per seed
     for case in by_method["bcd"] + by_method["online_mpc"]:
@@ -428,11 +474,15 @@ def test_a_key_a_method_ignores_does_not_repeat_its_cases():
 
 def test_an_ignored_key_does_not_change_the_case_id():
     swept = {c.method: c.case_id for c in expand_cases(parse(FORECAST_SWEEP)) if c.seed == 0}
-    fixed = parse(FORECAST_SWEEP.replace('[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]',
-                                         '[bcd]\nslots = 40').replace('model = "wind"',
-                                                                      'model = "wind"\nforecast = "exact"'))
+    fixed = parse(
+        FORECAST_SWEEP.replace(
+            '[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]', "[bcd]\nslots = 40"
+        ).replace('model = "wind"', 'model = "wind"\nforecast = "exact"')
+    )
     again = {c.method: c.case_id for c in expand_cases(fixed) if c.seed == 0}
-    assert again["online_mpc"] == swept["online_mpc"]  # neither the forecast nor bcd.slots: same case
+    assert (
+        again["online_mpc"] == swept["online_mpc"]
+    )  # neither the forecast nor bcd.slots: same case
     assert again["bcd"] == swept["bcd"]  # bcd.slots = 40 is the default, the forecast is ignored
 
 
@@ -440,12 +490,17 @@ def test_bcd_runs_once_for_every_mpc_horizon_and_without_disturbance_nothing_is_
     text = 'methods = ["bcd", "online_mpc"]\n[sweep]\n"mpc.horizon" = [1, 3]\n"disturbance.std_m" = [0.0, 5.0]'
     cases = expand_cases(parse(text))  # model "none": std_m means nothing to anyone
     assert [(c.method, dict(c.swept)["mpc.horizon"]) for c in cases] == [
-        ("bcd", None), ("online_mpc", 1), ("online_mpc", 3)]
+        ("bcd", None),
+        ("online_mpc", 1),
+        ("online_mpc", 3),
+    ]
     assert all(dict(c.swept)["disturbance.std_m"] is None for c in cases)
 
 
 def test_a_mean_forecast_without_wind_is_no_forecast():
-    text = ('methods = ["offline_mpc"]\n[disturbance]\nmodel = "gaussian"\nstd_m = 2.0\n'
-            '[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]')
+    text = (
+        'methods = ["offline_mpc"]\n[disturbance]\nmodel = "gaussian"\nstd_m = 2.0\n'
+        '[sweep]\n"disturbance.forecast" = ["none", "mean", "exact"]'
+    )
     cases = expand_cases(parse(text))
     assert [dict(c.swept)["disturbance.forecast"] for c in cases] == ["none", "exact"]

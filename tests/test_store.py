@@ -75,7 +75,8 @@ def test_write_and_read_back_with_exact_schema(root):
     assert row["w_re"].dtype == np.float64
     users = store.read_table(root, "users")
     assert users[["case_id", "slot", "user"]].equals(
-        users[["case_id", "slot", "user"]].sort_values(["case_id", "slot", "user"]))
+        users[["case_id", "slot", "user"]].sort_values(["case_id", "slot", "user"])
+    )
     assert store.completed_case_ids(root) == {c.case_id for c in cases}
 
 
@@ -133,8 +134,11 @@ def test_atomic_write_keeps_old_file_and_leaves_no_temp(root, monkeypatch):
 def test_cases_file_is_written_last(root, monkeypatch):
     order = []
     real = store.atomic_write_parquet
-    monkeypatch.setattr(store, "atomic_write_parquet",
-                        lambda path, table: (order.append(path.parent.name), real(path, table)))
+    monkeypatch.setattr(
+        store,
+        "atomic_write_parquet",
+        lambda path, table: (order.append(path.parent.name), real(path, table)),
+    )
     _store_case(root, make_cases(make_scenario())[0], store.sweep_fields(make_scenario()))
     assert order[-1] == "cases" and sorted(order[:-1]) == ["iterations", "slots", "users"]
 
@@ -148,8 +152,10 @@ def test_clean_partial_removes_temp_and_orphan_files(root):
     store.case_path(root, "cases", orphan.case_id).unlink()  # as if killed before the last write
     (root / "logs" / f"{orphan.case_id}.log").write_text("old")
     (root / "logs" / "error.log").write_text("kept")
-    stale = [root / "slots" / f".{complete.case_id}.parquet.tmp-999999",
-             root / f".{store.MANIFEST_FILE}.tmp-1"]
+    stale = [
+        root / "slots" / f".{complete.case_id}.parquet.tmp-999999",
+        root / f".{store.MANIFEST_FILE}.tmp-1",
+    ]
     for path in stale:
         path.write_bytes(b"junk")
     removed = store.clean_partial(root)

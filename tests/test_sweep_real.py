@@ -64,7 +64,6 @@ def run_cli(*args) -> None:
     assert result.exit_code == 0, result.output
 
 
-
 def visible_case_files_are_whole(root: Path) -> None:
     """Every case that looks complete reads back whole, with all its detail files."""
     for case_id in store.completed_case_ids(root):
@@ -95,14 +94,25 @@ def test_two_workers_store_what_one_worker_stores(scenario_file, reference, tmp_
     assert set(cases["status"]) <= {"ok", "infeasible"}  # the cases really ran
 
 
-def test_sigkill_mid_sweep_then_resume_gives_the_uninterrupted_tables(scenario_file, reference,
-                                                                      tmp_path):
+def test_sigkill_mid_sweep_then_resume_gives_the_uninterrupted_tables(
+    scenario_file, reference, tmp_path
+):
     expected = {c.case_id for c in expand_cases(load_scenario(scenario_file))}
     root = tmp_path / "real"
-    cmd = [sys.executable, "-c", "from uavsec_cli.cli import app; app(prog_name='uavsec')",
-           "run", str(scenario_file), "--out", str(tmp_path), "--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # its own group: the workers die with it
+    cmd = [
+        sys.executable,
+        "-c",
+        "from uavsec_cli.cli import app; app(prog_name='uavsec')",
+        "run",
+        str(scenario_file),
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "2",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )  # its own group: the workers die with it
     try:
         deadline = time.monotonic() + 60
         while not store.completed_case_ids(root) and proc.poll() is None:

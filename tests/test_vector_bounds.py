@@ -12,15 +12,22 @@ from __future__ import annotations
 
 import dataclasses
 
+import bound_settings
 import numpy as np
 import pytest
+from bound_settings import BASE, FAST, STEPS
 from hypothesis import given
 from hypothesis import strategies as st
 
 from uavsec_cli.control.alternating import subproblems_for
 from uavsec_cli.control.case_data import case_data, rank1_gap, rank_one_vector
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import best_per_slot, evaluate, penalized_per_slot, rank_penalty_terms
+from uavsec_cli.control.objective import (
+    best_per_slot,
+    evaluate,
+    penalized_per_slot,
+    rank_penalty_terms,
+)
 from uavsec_cli.model.motion import propagate
 from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario.schema import Limits
@@ -28,13 +35,16 @@ from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem, normalised_rows
-from uavsec_cli.subproblems.vector_noise import VectorNoiseProblem, floor_expansion_point, lowered_to_floor
-
-import bound_settings
-from bound_settings import BASE, FAST, STEPS
+from uavsec_cli.subproblems.vector_noise import (
+    VectorNoiseProblem,
+    floor_expansion_point,
+    lowered_to_floor,
+)
 
 # The shared variant (three users, a tilted array, other path loss and horizon) with an AN floor.
-VARIANT = dataclasses.replace(bound_settings.VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2))
+VARIANT = dataclasses.replace(
+    bound_settings.VARIANT, limits=dataclasses.replace(Limits(), an_power_min_w=0.2)
+)
 BOUNDS = ("log_sinr", "qol")
 
 
@@ -61,7 +71,9 @@ def crandn(rng, *shape):
 
 
 def lift(w, m):
-    return np.einsum("...a,...b->...ab", w, np.conj(w)), np.einsum("...a,...b->...ab", m, np.conj(m))
+    return np.einsum("...a,...b->...ab", w, np.conj(w)), np.einsum(
+        "...a,...b->...ab", m, np.conj(m)
+    )
 
 
 def perturbed_iterate(s: Setup, seed: int):
@@ -72,7 +84,9 @@ def perturbed_iterate(s: Setup, seed: int):
     """
     rng = np.random.default_rng(seed)
     d, it = s.data, s.base.copy()
-    w = rank_one_vector(it.W) * rng.uniform(0.2, 1.0, (s.H, d.K, 1)) + 0.3 * crandn(rng, s.H, d.K, d.N)
+    w = rank_one_vector(it.W) * rng.uniform(0.2, 1.0, (s.H, d.K, 1)) + 0.3 * crandn(
+        rng, s.H, d.K, d.N
+    )
     m = rank_one_vector(it.M) * rng.uniform(0.2, 1.0, (s.H, 1)) + 0.3 * crandn(rng, s.H, d.N)
     for j in range(s.H):
         pm = np.sum(np.abs(m[j]) ** 2)
@@ -85,7 +99,8 @@ def perturbed_iterate(s: Setup, seed: int):
     it.W, it.M = lift(w, m)
     it.v = it.v + rng.uniform(-3.0, 3.0, it.v.shape)
     it.q = propagate(it.q[0], it.v, d.motion.slot_s)
-    # The expansion point is the vector read back from the lifted iterate (its phase is the eigenvector's).
+    # The expansion point is the vector read back from the lifted iterate (its phase is the
+    # eigenvector's).
     return it, rank_one_vector(it.W), rank_one_vector(it.M)
 
 
@@ -131,8 +146,12 @@ def test_unknown_rate_bound_is_rejected(setup):
 
 
 @FAST
-@given(seed=st.integers(0, 2**31 - 1), t=st.floats(0.0, 1.0), scale=st.floats(0.01, 4.0),
-       bound=st.sampled_from(BOUNDS))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    t=st.floats(0.0, 1.0),
+    scale=st.floats(0.01, 4.0),
+    bound=st.sampled_from(BOUNDS),
+)
 def test_p5_vector_bounds_hold_and_are_tight(setup, seed, t, scale, bound):
     s, d, p5 = setup, setup.data, setup.p5[bound]
     it, wn, mn = perturbed_iterate(s, seed)
@@ -143,7 +162,9 @@ def test_p5_vector_bounds_hold_and_are_tight(setup, seed, t, scale, bound):
     p5.load_point(w)
     for j in range(s.H):
         R, C = exact(d, it.q[j], w[j], mn[j])
-        with np.errstate(invalid="ignore"):  # qol: log of a non-positive argument outside the domain
+        with np.errstate(
+            invalid="ignore"
+        ):  # qol: log of a non-positive argument outside the domain
             lb = np.asarray(p5.rate_lb[j].value, float)
         if bound == "qol":  # log(1 + tangent): outside the domain (tangent <= -1) the bound is -inf
             tangent = np.asarray(p5.sinr_lb[j].value, float)
@@ -171,7 +192,7 @@ def test_p5_qol_tangent_of_sinr(setup, seed, t, scale):
         p5.load_point(point)
         for j in range(s.H):
             R, _ = exact(d, it.q[j], point[j], mn[j])
-            sinr = 2.0 ** R - 1.0
+            sinr = 2.0**R - 1.0
             check_bound(p5.sinr_lb[j].value, sinr, tol=1e-9)
             if point is wn:
                 np.testing.assert_allclose(p5.sinr_lb[j].value, sinr, rtol=1e-9, atol=1e-12)
@@ -208,7 +229,8 @@ def test_p5_log_sinr_zero_beam_is_finite(setup):
     p5._set(it, d)
     for par in p5.par.values():
         assert np.all(np.isfinite(par.value))
-    # user 0's bound is flat (its tangent slope x^n/(1 + x^n) is 0) and 0 <= R wherever it is defined
+    # user 0's bound is flat (its tangent slope x^n/(1 + x^n) is 0) and 0 <= R wherever it is
+    # defined
     h, _ = normalised_rows(it, d)
     w = wn.copy()
     w[:, 0] = 0.01 * np.conj(h[:, 0]) / np.linalg.norm(h[:, 0], axis=-1, keepdims=True)
@@ -259,7 +281,9 @@ def test_floor_expansion_point():
     zero = np.zeros((1, 2), complex)
     lifted = floor_expansion_point(zero, g, 0.5)
     assert np.sum(np.abs(lifted) ** 2) == pytest.approx(0.5)
-    np.testing.assert_allclose(lifted[0] / np.linalg.norm(lifted[0]), np.conj(g[0]) / np.linalg.norm(g[0]))
+    np.testing.assert_allclose(
+        lifted[0] / np.linalg.norm(lifted[0]), np.conj(g[0]) / np.linalg.norm(g[0])
+    )
     small = np.array([[0.1, 0.1j]])
     up = floor_expansion_point(small, g, 0.5)
     assert np.sum(np.abs(up) ** 2) == pytest.approx(0.5)
@@ -342,7 +366,9 @@ def test_bounds_use_the_lifted_fixed_part_exactly(setup):
     from uavsec_cli.model.rates import rates_matrices
 
     for j in range(s.H):
-        R, C, _ = rates_matrices(d.user_rows(it.q[j]), d.eve_row(it.q[j]), it.W[j], it.M[j], d.sigma2, d.sigma_e2)
+        R, C, _ = rates_matrices(
+            d.user_rows(it.q[j]), d.eve_row(it.q[j]), it.W[j], it.M[j], d.sigma2, d.sigma_e2
+        )
         np.testing.assert_allclose(p5.rate_lb[j].value, R, rtol=1e-9, atol=1e-10)
         np.testing.assert_allclose(p5.eve_ub[j].value, C, rtol=1e-9, atol=1e-10)
 
@@ -354,8 +380,12 @@ def test_subproblems_for_picks_classes_by_method(setup):
     d = setup.data
     sdp = subproblems_for(d, setup.H, True)
     vec = subproblems_for(d, setup.H, True, "vector")
-    assert isinstance(sdp.beamforming, BeamformingProblem) and isinstance(sdp.noise, ArtificialNoiseProblem)
-    assert isinstance(vec.beamforming, VectorBeamformingProblem) and isinstance(vec.noise, VectorNoiseProblem)
+    assert isinstance(sdp.beamforming, BeamformingProblem) and isinstance(
+        sdp.noise, ArtificialNoiseProblem
+    )
+    assert isinstance(vec.beamforming, VectorBeamformingProblem) and isinstance(
+        vec.noise, VectorNoiseProblem
+    )
     assert vec.beamforming.rate_bound == "log_sinr"
     assert subproblems_for(d, setup.H, True, "vector") is vec  # cached per method
     assert subproblems_for(d, setup.H, True, "sdp") is sdp
@@ -367,8 +397,10 @@ def test_vector_steps_rebuilt_each_solve_match_reused(setup):
     """reuse=False (rebuild before every solve, the CVX-like baseline) gives the same step."""
     s, d = setup, setup.data
     it, _, _ = perturbed_iterate(s, 7)
-    for reused, rebuilt in ((s.p5["log_sinr"], VectorBeamformingProblem(d.K, d.N, s.H, reuse=False)),
-                            (s.p6, VectorNoiseProblem(d.K, d.N, s.H, reuse=False))):
+    for reused, rebuilt in (
+        (s.p5["log_sinr"], VectorBeamformingProblem(d.K, d.N, s.H, reuse=False)),
+        (s.p6, VectorNoiseProblem(d.K, d.N, s.H, reuse=False)),
+    ):
         a, sa = reused.step(it, d)
         b, sb = rebuilt.step(it, d)
         assert sa.ok and sb.ok, (sa.status, sb.status)
@@ -415,9 +447,15 @@ def deaf_an_iterate(d):
     H = it.v.shape[0]
     # AN the eavesdropper cannot hear (g^H m = 0): it only costs power and interferes
     eve, u = d.eve_row(it.q[:H]), np.conj(d.user_rows(it.q[:H])[:, 0])
-    deaf = u - np.conj(eve) * (np.einsum("ja,ja->j", eve, u) / np.sum(np.abs(eve) ** 2, axis=-1))[:, None]
+    deaf = (
+        u
+        - np.conj(eve)
+        * (np.einsum("ja,ja->j", eve, u) / np.sum(np.abs(eve) ** 2, axis=-1))[:, None]
+    )
     m = deaf * np.sqrt(0.6 / np.sum(np.abs(deaf) ** 2, axis=-1, keepdims=True))
-    m[0] = rank_one_vector(it.M)[0] * np.sqrt(0.6 / np.real(np.trace(it.M[0])))  # slot 0: at the eavesdropper
+    m[0] = rank_one_vector(it.M)[0] * np.sqrt(
+        0.6 / np.real(np.trace(it.M[0]))
+    )  # slot 0: at the eavesdropper
     it.M = lift(m, m)[1]
     return it
 

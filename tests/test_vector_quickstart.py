@@ -13,14 +13,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
-
-from uavsec_cli.cli import app
-from uavsec_cli.control.case_runner import run_case
-from uavsec_cli.records import TABLES
-from uavsec_cli.scenario import expand_cases, load_scenario
-from uavsec_cli.store import read_table
-
 from test_quickstart import (  # noqa: F401  (collected here, with this module's `run` fixture)
     QUICKSTART,
     test_constraints_hold_on_feasible_slots,
@@ -30,6 +22,13 @@ from test_quickstart import (  # noqa: F401  (collected here, with this module's
     test_stored_rates_and_powers_equal_exact_recompute,
     test_timing_columns_are_honest,
 )
+from typer.testing import CliRunner
+
+from uavsec_cli.cli import app
+from uavsec_cli.control.case_runner import run_case
+from uavsec_cli.records import TABLES
+from uavsec_cli.scenario import expand_cases, load_scenario
+from uavsec_cli.store import read_table
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +60,9 @@ def test_vector_beams_are_rank_one(run):
 def direct():
     """run_case on the loaded quickstart with the solver replaced (no CLI, no store)."""
     scenario = load_scenario(QUICKSTART)
-    vector = dataclasses.replace(scenario, solver=dataclasses.replace(scenario.solver, method="vector"))
+    vector = dataclasses.replace(
+        scenario, solver=dataclasses.replace(scenario.solver, method="vector")
+    )
     case = expand_cases(vector)[0]
     return case, run_case(case)
 
@@ -73,4 +74,8 @@ def test_run_case_with_vector_reaches_goal(direct):
     assert row["method_solver"] == "vector" and row["reached_goal"]
     assert row["final_distance_m"] <= case.scenario.mpc.goal_tolerance_m
     assert np.mean([s["feasible"] for s in result.slots]) >= 0.9
-    assert all(r["status"] in ("optimal", "optimal_inaccurate") for r in result.iterations if r["stage"] != "init")
+    assert all(
+        r["status"] in ("optimal", "optimal_inaccurate")
+        for r in result.iterations
+        if r["stage"] != "init"
+    )

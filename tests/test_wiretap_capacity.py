@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from oracle import recompute_slot
 from scipy.linalg import eigh
 
 from uavsec_cli.control.case_data import case_data
@@ -26,8 +27,6 @@ from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.model.channel import gram
 from uavsec_cli.scenario import expand_cases
 from uavsec_cli.scenario.schema import MPC, UAV, Eavesdropper, Limits, Scenario, User, Weights
-
-from oracle import recompute_slot
 
 WIRETAP = Scenario(
     name="wiretap",
@@ -50,7 +49,9 @@ def secrecy_capacity(data, q) -> float:
 
 @pytest.fixture(scope="module", params=["sdp", "vector"])
 def flown(request):
-    scenario = dataclasses.replace(WIRETAP, solver=dataclasses.replace(WIRETAP.solver, method=request.param))
+    scenario = dataclasses.replace(
+        WIRETAP, solver=dataclasses.replace(WIRETAP.solver, method=request.param)
+    )
     case = expand_cases(scenario)[0]
     result = run_case(case)
     assert "Traceback" not in result.log, result.log

@@ -34,8 +34,9 @@ def entropy(*args, **kwargs):
 
 
 def _stand_in() -> types.ModuleType:
-    module = types.ModuleType(STATS, "stand-in for scipy.stats while cvxpy is imported "
-                                     "(uavsec_cli._quick_cvxpy)")
+    module = types.ModuleType(
+        STATS, "stand-in for scipy.stats while cvxpy is imported (uavsec_cli._quick_cvxpy)"
+    )
     module.entropy = entropy
     return module
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
 from importlib import metadata
+from pathlib import Path
 from typing import Annotated, NoReturn
 
 import typer
@@ -73,9 +73,15 @@ def _print_version(value: bool) -> None:
 
 @app.callback()
 def main(
-    show_version: Annotated[bool, typer.Option(
-        "--version", is_eager=True, callback=_print_version,
-        help="Print the uavsec version and exit.")] = False,
+    show_version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            is_eager=True,
+            callback=_print_version,
+            help="Print the uavsec version and exit.",
+        ),
+    ] = False,
 ) -> None:
     """MPC-enabled UAV trajectory and secure beamforming/AN design."""
 
@@ -144,10 +150,16 @@ def _format_value(value: object) -> str:
 def validate(
     scenario: Annotated[
         Path,
-        typer.Argument(metavar="SCENARIO.toml", help="The scenario file to check.", show_default=False),
+        typer.Argument(
+            metavar="SCENARIO.toml", help="The scenario file to check.", show_default=False
+        ),
     ],
-    explain: Annotated[bool, typer.Option(
-        "--explain", help="Comment every key with its unit and meaning (docs/scenarios.md).")] = False,
+    explain: Annotated[
+        bool,
+        typer.Option(
+            "--explain", help="Comment every key with its unit and meaning (docs/scenarios.md)."
+        ),
+    ] = False,
 ) -> None:
     """Check a scenario file; print its resolved form and its cases."""
     resolved = load_or_exit(scenario)
@@ -170,9 +182,15 @@ def placement_lines(scenario: Scenario) -> str:
     lines = [f"users in force: {len(scenario.users)} at {users} m (ground x, y)"]
     counts = dict(scenario.sweep).get("users.count")
     if counts:
-        lines.append("users.count sweeps the first " + ", ".join(str(c) for c in counts) + " of them")
+        lines.append(
+            "users.count sweeps the first " + ", ".join(str(c) for c in counts) + " of them"
+        )
     for n, region in enumerate(eavesdropper_regions(scenario)):
-        radius = f", within {_format_value(region.error_radius_m)} m" if region.error_radius_m > 0 else ""
+        radius = (
+            f", within {_format_value(region.error_radius_m)} m"
+            if region.error_radius_m > 0
+            else ""
+        )
         lines.append(f"eavesdropper {n + 1} at {_format_value(region.position_m)} m{radius}")
     return "\n".join(lines)
 

@@ -65,7 +65,9 @@ def _kind(hint) -> str:
             return f"list of {_kind(inner)}s"
         names = "x, y, z"[: 3 * len(args) - 2]
         return f"[{names}] numbers"
-    return {float: "number", int: "integer", bool: "true | false", str: "string"}.get(hint, str(hint))
+    return {float: "number", int: "integer", bool: "true | false", str: "string"}.get(
+        hint, str(hint)
+    )
 
 
 def _toml(value) -> str:
@@ -75,8 +77,13 @@ def _toml(value) -> str:
     if value is None:
         return "(none)"
     if dataclasses.is_dataclass(value):
-        return "{" + ", ".join(f"{f.name} = {_toml(getattr(value, f.name))}"
-                               for f in dataclasses.fields(value)) + "}"
+        return (
+            "{"
+            + ", ".join(
+                f"{f.name} = {_toml(getattr(value, f.name))}" for f in dataclasses.fields(value)
+            )
+            + "}"
+        )
     if isinstance(value, tuple):
         return "[" + ", ".join(_toml(v) for v in value) + "]"
     if isinstance(value, bool):
@@ -113,12 +120,16 @@ def _rule(meta: typing.Mapping, kind: str) -> str:
 def _leaf(name: str, f: dataclasses.Field, hint, default_value) -> KeyInfo:
     meta = f.metadata
     if not meta.get("doc", "").strip():
-        raise UndocumentedKey(f"scenario key {name!r} has no doc: declare it with "
-                              "schema.key(default, unit=..., doc=\"one line: what it means\")")
+        raise UndocumentedKey(
+            f"scenario key {name!r} has no doc: declare it with "
+            'schema.key(default, unit=..., doc="one line: what it means")'
+        )
     if "unit" not in meta:
-        raise UndocumentedKey(f"scenario key {name!r} has no unit entry (use unit=\"\" for none)")
+        raise UndocumentedKey(f'scenario key {name!r} has no unit entry (use unit="" for none)')
     kind = _kind(hint)
-    return KeyInfo(name, kind, meta["unit"], _toml(default_value), _rule(meta, kind), meta["doc"].strip())
+    return KeyInfo(
+        name, kind, meta["unit"], _toml(default_value), _rule(meta, kind), meta["doc"].strip()
+    )
 
 
 def _default(f: dataclasses.Field):
@@ -160,12 +171,21 @@ def sections(root: type = schema.Scenario) -> list[Section]:
                 raise UndocumentedKey(f"scenario key {f.name!r} has no doc")
             section = _table(f"[[{f.name}]]", f.name, element)
             default = _default(f)
-            note = (f" If the file has no `[[{f.name}]]`, the default is "
-                    f"{len(default)} of them: " + "; ".join(_toml(getattr(d, section_first(element)))
-                                                           for d in default) + "."
-                    if default is not dataclasses.MISSING and default else "")
-            tables.append(Section(section.title, doc.strip()[0].upper() + doc.strip()[1:] + "." + note,
-                                  section.keys))
+            note = (
+                f" If the file has no `[[{f.name}]]`, the default is "
+                f"{len(default)} of them: "
+                + "; ".join(_toml(getattr(d, section_first(element))) for d in default)
+                + "."
+                if default is not dataclasses.MISSING and default
+                else ""
+            )
+            tables.append(
+                Section(
+                    section.title,
+                    doc.strip()[0].upper() + doc.strip()[1:] + "." + note,
+                    section.keys,
+                )
+            )
         elif f.name == "sweep":
             tables.append(Section("[sweep]", _sweep_doc(f), ()))
         else:
@@ -191,16 +211,28 @@ def _sweep_doc(f: dataclasses.Field) -> str:
     doc = f.metadata.get("doc", "").strip()
     if not doc:
         raise UndocumentedKey("scenario key 'sweep' has no doc")
-    return (f"{doc}. Any key of a table above can be swept, written as `\"table.key\"`; "
-            f"`\"{loader.USERS_COUNT}\" = [1, 2, ...]` keeps the first K users. Each value is checked "
-            "like the key itself. `methods` and `seeds` are not swept: each listed method and seed "
-            "is already its own case. The cases of a scenario are sweep points × methods × seeds.")
+    return (
+        f'{doc}. Any key of a table above can be swept, written as `"table.key"`; '
+        f'`"{loader.USERS_COUNT}" = [1, 2, ...]` keeps the first K users. Each value is checked '
+        "like the key itself. `methods` and `seeds` are not swept: each listed method and seed "
+        "is already its own case. The cases of a scenario are sweep points × methods × seeds."
+    )
 
 
 def _row(info: KeyInfo) -> str:
-    cells = [f"`{info.name}`", info.kind, info.unit or "—", f"`{info.default}`" if info.default not in
-             ("(none)", "(required)") else info.default, info.rule or "—", info.doc]
-    return "| " + " | ".join(c.replace("|", "\\|") if i != 4 else c for i, c in enumerate(cells)) + " |"
+    cells = [
+        f"`{info.name}`",
+        info.kind,
+        info.unit or "—",
+        f"`{info.default}`" if info.default not in ("(none)", "(required)") else info.default,
+        info.rule or "—",
+        info.doc,
+    ]
+    return (
+        "| "
+        + " | ".join(c.replace("|", "\\|") if i != 4 else c for i, c in enumerate(cells))
+        + " |"
+    )
 
 
 CROSS_CHECKS = (
@@ -238,11 +270,20 @@ def reference_markdown(root: type = schema.Scenario) -> str:
     for section in sections(root):
         lines += [f"## {section.title}", "", section.doc, ""]
         if section.keys:
-            lines += ["| key | type | unit | default | allowed | meaning |",
-                      "|---|---|---|---|---|---|", *(_row(k) for k in section.keys), ""]
-    lines += ["## Checks across keys", "",
-              "Checked on every sweep point, since those are what the cases fly:", "",
-              *(f"- {c}" for c in CROSS_CHECKS), ""]
+            lines += [
+                "| key | type | unit | default | allowed | meaning |",
+                "|---|---|---|---|---|---|",
+                *(_row(k) for k in section.keys),
+                "",
+            ]
+    lines += [
+        "## Checks across keys",
+        "",
+        "Checked on every sweep point, since those are what the cases fly:",
+        "",
+        *(f"- {c}" for c in CROSS_CHECKS),
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -288,9 +329,15 @@ def explain_toml(text: str) -> str:
 
 
 def keys(
-    out: Annotated[Path | None, typer.Option(
-        "--out", metavar="FILE", show_default=False,
-        help="Write the reference to FILE (e.g. docs/scenarios.md) instead of printing it.")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            metavar="FILE",
+            show_default=False,
+            help="Write the reference to FILE (e.g. docs/scenarios.md) instead of printing it.",
+        ),
+    ] = None,
 ) -> None:
     """Print the reference of every scenario key: type, unit, default, allowed values, meaning."""
     from uavsec_cli import cli, store
@@ -314,5 +361,14 @@ def iter_keys(root: type = schema.Scenario) -> Iterator[KeyInfo]:
         yield from section.keys
 
 
-__all__: Sequence[str] = ("KeyInfo", "Section", "UndocumentedKey", "explain_toml", "iter_keys",
-                          "key_index", "keys", "reference_markdown", "sections")
+__all__: Sequence[str] = (
+    "KeyInfo",
+    "Section",
+    "UndocumentedKey",
+    "explain_toml",
+    "iter_keys",
+    "key_index",
+    "keys",
+    "reference_markdown",
+    "sections",
+)

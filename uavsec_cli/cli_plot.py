@@ -59,17 +59,34 @@ def _log_failure(root: Path, figure: str) -> Path | None:
 
 
 def plot(
-    results_dir: Annotated[Path, typer.Argument(
-        metavar="RESULTS_DIR", show_default=False,
-        help="A results folder (OUT/<scenario name>) or a folder of them, e.g. results/.")],
-    figure: Annotated[str | None, typer.Option(
-        "--figure", metavar="figN", show_default=False,
-        help="Draw only this paper figure (fig2 ... fig9); default: each folder's figure, "
-             "or its standard report if it names none.")] = None,
-    report: Annotated[bool, typer.Option(
-        "--report", help="Draw the standard report for every folder, also those that name a "
-                         "paper figure.")] = False,
-    out: Annotated[Path, typer.Option("--out", help="Folder the figures are written to.")] = Path("figures"),
+    results_dir: Annotated[
+        Path,
+        typer.Argument(
+            metavar="RESULTS_DIR",
+            show_default=False,
+            help="A results folder (OUT/<scenario name>) or a folder of them, e.g. results/.",
+        ),
+    ],
+    figure: Annotated[
+        str | None,
+        typer.Option(
+            "--figure",
+            metavar="figN",
+            show_default=False,
+            help="Draw only this paper figure (fig2 ... fig9); default: each folder's figure, "
+            "or its standard report if it names none.",
+        ),
+    ] = None,
+    report: Annotated[
+        bool,
+        typer.Option(
+            "--report",
+            help="Draw the standard report for every folder, also those that name a paper figure.",
+        ),
+    ] = False,
+    out: Annotated[Path, typer.Option("--out", help="Folder the figures are written to.")] = Path(
+        "figures"
+    ),
     fmt: Annotated[str, typer.Option("--format", metavar="png|pdf", help="File format.")] = "png",
 ) -> None:
     """Draw figures from stored results: the paper's (OUT/figN.png) or a standard report (OUT/<name>/)."""
@@ -111,7 +128,9 @@ def plot(
         wanted = [figure] if figure else list(FIGURES) if cat.by_figure else []
         for fig_id in wanted:
             if not cat.folders(fig_id):
-                notes.append(f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})")
+                notes.append(
+                    f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})"
+                )
             for n, root in enumerate(cat.folders(fig_id)):
                 collect([_draw_one(fig_id, root, out, _output_name(fig_id, root, n == 0, fmt))])
         if figure is None:
@@ -119,7 +138,9 @@ def plot(
                 collect(_draw_report(root, out, fmt))
 
     for line in notes + failed:
-        typer.echo(line if line.startswith(("note:", "fig", "report")) else f"error: {line}", err=True)
+        typer.echo(
+            line if line.startswith(("note:", "fig", "report")) else f"error: {line}", err=True
+        )
     if written:
         _print_written(written)
     if failed:
@@ -141,8 +162,11 @@ def _load(root: Path, what: str):
         return f"{what}: {root}: {reason}; nothing to draw"
     if results.n_missing:  # said at once, on stderr: the figure may change when the run completes
         m = results.n_expected
-        typer.echo(f"warning: {what}: {root} holds {m - results.n_missing} of {m} cases (the run "
-                   "is incomplete or still going); drawing those", err=True)
+        typer.echo(
+            f"warning: {what}: {root} holds {m - results.n_missing} of {m} cases (the run "
+            "is incomplete or still going); drawing those",
+            err=True,
+        )
     return results
 
 
@@ -157,12 +181,21 @@ def _draw_report(root: Path, out: Path, fmt: str) -> list[Written | str]:
         drawn = report.draw_report(results)
         folder = out / root.name
         folder.mkdir(parents=True, exist_ok=True)
-        return [Written(f"report: {name}", root, len(results.drawable),
-                        figures.save(fig, folder / f"{name}.{fmt}")) for name, fig in drawn.items()]
+        return [
+            Written(
+                f"report: {name}",
+                root,
+                len(results.drawable),
+                figures.save(fig, folder / f"{name}.{fmt}"),
+            )
+            for name, fig in drawn.items()
+        ]
     except Exception as exc:  # a drawing bug must not hide the other folders
         log = _log_failure(root, "report")
         where = f"traceback in {log}" if log else "could not write the traceback log"
-        return [f"internal failure drawing the report of {root}: {type(exc).__name__}: {exc} ({where})"]
+        return [
+            f"internal failure drawing the report of {root}: {type(exc).__name__}: {exc} ({where})"
+        ]
 
 
 def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
@@ -179,7 +212,9 @@ def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
     except Exception as exc:  # a drawing bug must not hide the other figures
         log = _log_failure(root, fig_id)
         where = f"traceback in {log}" if log else "could not write the traceback log"
-        return f"internal failure drawing {fig_id} from {root}: {type(exc).__name__}: {exc} ({where})"
+        return (
+            f"internal failure drawing {fig_id} from {root}: {type(exc).__name__}: {exc} ({where})"
+        )
     return Written(fig_id, root, len(results.drawable), path)
 
 

@@ -122,7 +122,7 @@ def arrival_text(arrived) -> Text:
 
 
 def _metres(distances: Sequence[float]) -> str:
-    """"161 m", or "47–187 m" for several final distances."""
+    """ "161 m", or "47–187 m" for several final distances."""
     lo, hi = min(distances), max(distances)
     return f"{lo:.0f} m" if f"{lo:.0f}" == f"{hi:.0f}" else f"{lo:.0f}–{hi:.0f} m"
 
@@ -141,11 +141,13 @@ def status_counts(rows: Sequence[Mapping]) -> str:
         arrived = None if status == STATUS_FAILED else bool(row.get("reached_goal"))
         distance = row.get("final_distance_m")
         groups.setdefault((status, arrived), []).append(
-            float(distance) if distance is not None else math.nan)
+            float(distance) if distance is not None else math.nan
+        )
     order = {status: i for i, status in enumerate(STATUS_STYLES)}
     parts = []
-    for (status, arrived), distances in sorted(groups.items(), key=lambda g: (
-            order.get(g[0][0], len(order)), g[0][0], not g[0][1])):
+    for (status, arrived), distances in sorted(
+        groups.items(), key=lambda g: (order.get(g[0][0], len(order)), g[0][0], not g[0][1])
+    ):
         n = len(distances)
         if arrived is None:
             parts.append(f"{n} {status}")
@@ -163,25 +165,39 @@ def status_counts(rows: Sequence[Mapping]) -> str:
 
 
 LABELS = {  # readable headers, units in brackets
-    "n_slots": "slots", "reached_goal": "arrived", "final_distance_m": "final dist [m]",
-    "mean_secrecy_bps_hz": "mean secrecy [bps/Hz]", "mean_total_power_w": "mean total power [W]",
-    "mean_transmit_power_w": "mean tx power [W]", "energy_j": "energy [J]",
-    "wall_s": "wall [s]", "solver_s": "solver [s]",
+    "n_slots": "slots",
+    "reached_goal": "arrived",
+    "final_distance_m": "final dist [m]",
+    "mean_secrecy_bps_hz": "mean secrecy [bps/Hz]",
+    "mean_total_power_w": "mean total power [W]",
+    "mean_transmit_power_w": "mean tx power [W]",
+    "energy_j": "energy [J]",
+    "wall_s": "wall [s]",
+    "solver_s": "solver [s]",
 }
-SUMMARY_METRICS = ("n_slots", "final_distance_m", "mean_secrecy_bps_hz",
-                   "mean_transmit_power_w", "wall_s")
+SUMMARY_METRICS = (
+    "n_slots",
+    "final_distance_m",
+    "mean_secrecy_bps_hz",
+    "mean_transmit_power_w",
+    "wall_s",
+)
 UNBROKEN = ("case_id", "method", "status")  # never wrapped
 
 
-def build_table(title: str | None, names: Sequence[str], numeric: Sequence[bool],
-                rows: Sequence[Sequence[Text]]) -> Table:
+def build_table(
+    title: str | None, names: Sequence[str], numeric: Sequence[bool], rows: Sequence[Sequence[Text]]
+) -> Table:
     """A rich table with readable headers, wrapped to the width of their values."""
     table = Table(title=title)
     for i, (name, is_number) in enumerate(zip(names, numeric)):
         width = max((row[i].cell_len for row in rows), default=0)
-        table.add_column(Text(wrap_header(LABELS.get(name, name), width)),
-                         justify="right" if is_number else "left",
-                         no_wrap=name in UNBROKEN, overflow="fold")
+        table.add_column(
+            Text(wrap_header(LABELS.get(name, name), width)),
+            justify="right" if is_number else "left",
+            no_wrap=name in UNBROKEN,
+            overflow="fold",
+        )
     for row in rows:
         table.add_row(*row)
     return table
@@ -207,7 +223,15 @@ def summary_table(rows: Sequence[Mapping], title: str | None = None) -> Table:
     """
     swept_keys = list(rows[0]["swept"]) if rows else []
     names = ["case_id", "method", "seed", *swept_keys, "status", "reached_goal", *SUMMARY_METRICS]
-    numeric = [False, False, True, *[True] * len(swept_keys), False, False, *[True] * len(SUMMARY_METRICS)]
+    numeric = [
+        False,
+        False,
+        True,
+        *[True] * len(swept_keys),
+        False,
+        False,
+        *[True] * len(SUMMARY_METRICS),
+    ]
     cells = []
     for row in rows:
         case_id = row["case_id"] + ("*" if row.get("resumed") else "")
@@ -236,8 +260,11 @@ def _interrupted(root: Path, cases: Sequence) -> NoReturn:
     from uavsec_cli import store
 
     done = len(store.completed_case_ids(root) & {c.case_id for c in cases}) if root.is_dir() else 0
-    typer.echo(f"interrupted: {done} of {len(cases)} cases stored in {root}; "
-               "run the same command again to resume", err=True)
+    typer.echo(
+        f"interrupted: {done} of {len(cases)} cases stored in {root}; "
+        "run the same command again to resume",
+        err=True,
+    )
     raise typer.Exit(EXIT_INTERRUPTED)
 
 
@@ -259,15 +286,22 @@ def _solver_overrides(scenario, rebuild: bool, method: str | None):
     solver = scenario.solver
     if method is not None:
         if method not in SOLVER_METHODS:
-            cli.fail_bad_input(f"--method: must be one of {', '.join(SOLVER_METHODS)}, got {method!r}")
+            cli.fail_bad_input(
+                f"--method: must be one of {', '.join(SOLVER_METHODS)}, got {method!r}"
+            )
         solver = dataclasses.replace(solver, method=method)
     if rebuild:
         solver = dataclasses.replace(solver, reuse=False)
     return dataclasses.replace(scenario, solver=solver)
 
 
-def _prepare(scenario_path: Path, out: Path, rebuild: bool = False, method: str | None = None,
-             sets: Sequence[str] = ()):
+def _prepare(
+    scenario_path: Path,
+    out: Path,
+    rebuild: bool = False,
+    method: str | None = None,
+    sets: Sequence[str] = (),
+):
     """Load, validate and expand the scenario, ``--set`` applied; exit 2 on bad input. Writes nothing."""
     from uavsec_cli import cli
     from uavsec_cli.cli_set import apply_overrides, overrides_comment
@@ -285,41 +319,95 @@ def _prepare(scenario_path: Path, out: Path, rebuild: bool = False, method: str 
 
 
 def run(
-    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.toml", show_default=False,
-                                             help="The scenario file to run.")],
-    out: Annotated[Path, typer.Option("--out", help="Parent folder of the results; "
-                                      "they go to OUT/<scenario name>/.")] = Path("results"),
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes; a case "
-                                         "whose worker dies (out of memory, a solver crash) is "
-                                         "stored as failed and the others go on. 1 runs the "
-                                         "cases in this process, with a per-case slot bar.")] = 2,
-    force: Annotated[bool, typer.Option("--force", help="Rerun cases that are already stored "
-                                        "(default: skip them, so a rerun resumes).")] = False,
-    executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
-                                          help="Where cases run: local processes (--workers), "
-                                          "or the Dask cluster at --scheduler.")] = "local",
-    scheduler: Annotated[str | None, typer.Option("--scheduler", metavar="ADDRESS",
-                                                  help="The Dask scheduler, e.g. "
-                                                  "tcp://host:8786 (with --executor dask).",
-                                                  show_default=False)] = None,
-    rebuild: Annotated[bool, typer.Option("--rebuild", help="Rebuild every convex problem "
-                                          "before each solve, as MATLAB CVX does (solver.reuse "
-                                          "= false): the baseline for benchmarks.")] = False,
-    method: Annotated[str | None, typer.Option("--method", metavar="sdp|vector",
-                                               help="Beam/AN solver: the paper's SDPs, or the "
-                                               "rank-one vector SCA (solver.method).",
-                                               show_default=False)] = None,
-    sets: Annotated[list[str] | None, typer.Option(
-        "--set", metavar="KEY=VALUE", show_default=False,
-        help="Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
-             "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`). The results still "
-             "go to OUT/<name>/, replacing cases the changed scenario no longer has: add "
-             "--set name=NEW to keep them apart.")] = None,
-    max_memory: Annotated[float | None, typer.Option(
-        "--max-memory", metavar="GB", show_default=False,
-        help="Memory (address space) allowed per case; a case that needs more is stored as "
-             "failed (MemoryError). If not given, each case may use the machine's memory less "
-             "1 GB, divided by --workers (local executor only).")] = None,
+    scenario: Annotated[
+        Path,
+        typer.Argument(
+            metavar="SCENARIO.toml", show_default=False, help="The scenario file to run."
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", help="Parent folder of the results; they go to OUT/<scenario name>/."
+        ),
+    ] = Path("results"),
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="Worker processes; a case "
+            "whose worker dies (out of memory, a solver crash) is "
+            "stored as failed and the others go on. 1 runs the "
+            "cases in this process, with a per-case slot bar.",
+        ),
+    ] = 2,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Rerun cases that are already stored (default: skip them, so a rerun resumes).",
+        ),
+    ] = False,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            metavar="local|dask",
+            help="Where cases run: local processes (--workers), "
+            "or the Dask cluster at --scheduler.",
+        ),
+    ] = "local",
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="The Dask scheduler, e.g. tcp://host:8786 (with --executor dask).",
+            show_default=False,
+        ),
+    ] = None,
+    rebuild: Annotated[
+        bool,
+        typer.Option(
+            "--rebuild",
+            help="Rebuild every convex problem "
+            "before each solve, as MATLAB CVX does (solver.reuse "
+            "= false): the baseline for benchmarks.",
+        ),
+    ] = False,
+    method: Annotated[
+        str | None,
+        typer.Option(
+            "--method",
+            metavar="sdp|vector",
+            help="Beam/AN solver: the paper's SDPs, or the rank-one vector SCA (solver.method).",
+            show_default=False,
+        ),
+    ] = None,
+    sets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="KEY=VALUE",
+            show_default=False,
+            help="Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
+            "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`). The results still "
+            "go to OUT/<name>/, replacing cases the changed scenario no longer has: add "
+            "--set name=NEW to keep them apart.",
+        ),
+    ] = None,
+    max_memory: Annotated[
+        float | None,
+        typer.Option(
+            "--max-memory",
+            metavar="GB",
+            show_default=False,
+            help="Memory (address space) allowed per case; a case that needs more is stored as "
+            "failed (MemoryError). If not given, each case may use the machine's memory less "
+            "1 GB, divided by --workers (local executor only).",
+        ),
+    ] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
     from uavsec_cli.sigint import sigint_to_main
@@ -331,7 +419,18 @@ def run(
             pool.prestart()  # workers' imports overlap with this process's own
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
         limit = _max_memory_bytes(max_memory, workers, executor)
-        _run(scenario, out, workers, force, executor, scheduler, rebuild, method, tuple(sets or ()), limit)
+        _run(
+            scenario,
+            out,
+            workers,
+            force,
+            executor,
+            scheduler,
+            rebuild,
+            method,
+            tuple(sets or ()),
+            limit,
+        )
 
 
 def _max_memory_bytes(max_memory: float | None, workers: int, executor: str) -> int | None:
@@ -363,9 +462,18 @@ def _check_executor(executor: str, scheduler: str | None) -> None:
         cli.fail_bad_input(DASK_MISSING)
 
 
-def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "local",
-         scheduler: str | None = None, rebuild: bool = False, method: str | None = None,
-         sets: Sequence[str] = (), max_memory: int | None = None) -> None:
+def _run(
+    scenario: Path,
+    out: Path,
+    workers: int,
+    force: bool,
+    executor: str = "local",
+    scheduler: str | None = None,
+    rebuild: bool = False,
+    method: str | None = None,
+    sets: Sequence[str] = (),
+    max_memory: int | None = None,
+) -> None:
     """The body of :func:`run`."""
     from uavsec_cli import cli, store
     from uavsec_cli.control.estimate import case_cost
@@ -377,10 +485,21 @@ def _run(scenario: Path, out: Path, workers: int, force: bool, executor: str = "
         case_fn = _case_fn_or_exit()
         root = store.results_dir(out, scenario_obj.name)
         with cli.exit_on_bad_input():  # the folder is in use by another run
-            rows = run_sweep(scenario_obj, cases, out, case_fn, workers=workers, force=force,
-                             progress=True, scenario_text=text, label=str(root),
-                             executor=executor, scheduler=scheduler, max_memory=max_memory,
-                             cost=case_cost)
+            rows = run_sweep(
+                scenario_obj,
+                cases,
+                out,
+                case_fn,
+                workers=workers,
+                force=force,
+                progress=True,
+                scenario_text=text,
+                label=str(root),
+                executor=executor,
+                scheduler=scheduler,
+                max_memory=max_memory,
+                cost=case_cost,
+            )
     except KeyboardInterrupt:
         if prepared is None:
             raise typer.Exit(EXIT_INTERRUPTED) from None
@@ -409,8 +528,10 @@ def _cases_table(frame, title: str) -> Table:
     names = list(frame.columns)
     numeric = [frame[name].dtype.kind in "fiub" for name in names]
     styled = {"status": status_text, "reached_goal": arrival_text}
-    cells = [[styled.get(k, lambda x: Text(format_cell(x)))(_plain(v)) for k, v in record.items()]
-             for record in frame.to_dict("records")]
+    cells = [
+        [styled.get(k, lambda x: Text(format_cell(x)))(_plain(v)) for k, v in record.items()]
+        for record in frame.to_dict("records")
+    ]
     return build_table(title, names, numeric, cells)
 
 
@@ -418,8 +539,12 @@ def _in_run_order(frame, manifest: Mapping):
     """The cases rows in the scenario's order (the manifest's), not by hash."""
     order = {case_id: i for i, case_id in enumerate(manifest.get("cases", {}))}
     rank = frame["case_id"].map(lambda cid: order.get(cid, len(order)))
-    return frame.assign(_rank=rank).sort_values(["_rank", "case_id"], kind="stable").drop(
-        columns="_rank").reset_index(drop=True)
+    return (
+        frame.assign(_rank=rank)
+        .sort_values(["_rank", "case_id"], kind="stable")
+        .drop(columns="_rank")
+        .reset_index(drop=True)
+    )
 
 
 def _plain(value):
@@ -431,11 +556,21 @@ SHOW_FORMATS = ("table", "csv", "json")
 
 
 def show(
-    results_dir: Annotated[Path, typer.Argument(metavar="RESULTS_DIR", show_default=False,
-                                                help="A results folder, OUT/<scenario name>.")],
-    fmt: Annotated[str, typer.Option("--format", metavar="table|csv|json",
-                                     help="table: readable; csv or json: the cases table for "
-                                          "other programs (columns as in docs/results.md).")] = "table",
+    results_dir: Annotated[
+        Path,
+        typer.Argument(
+            metavar="RESULTS_DIR", show_default=False, help="A results folder, OUT/<scenario name>."
+        ),
+    ],
+    fmt: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            metavar="table|csv|json",
+            help="table: readable; csv or json: the cases table for "
+            "other programs (columns as in docs/results.md).",
+        ),
+    ] = "table",
 ) -> None:
     """Print the stored cases table of a results folder."""
     from uavsec_cli import cli, store
@@ -445,7 +580,9 @@ def show(
     if not results_dir.exists():
         cli.fail_bad_input(f"{results_dir}: no such folder")
     if not store.is_results_dir(results_dir):
-        cli.fail_bad_input(f"{results_dir}: not a uavsec results folder (no cases/ or manifest.json)")
+        cli.fail_bad_input(
+            f"{results_dir}: not a uavsec results folder (no cases/ or manifest.json)"
+        )
     manifest = store.read_manifest(results_dir) or {}
     frame = _in_run_order(store.read_table(results_dir, "cases"), manifest)
     line = status_counts(frame.to_dict("records"))

@@ -59,7 +59,7 @@ def _unknown(key: str, known: Sequence[str], written: str) -> UsageError:
 def check_key(key: str, written: str) -> None:
     """Raise UsageError naming ``key`` unless it can be set."""
     if key.startswith("sweep."):
-        inner = key[len("sweep."):]
+        inner = key[len("sweep.") :]
         if inner not in SWEEPABLE:
             raise _unknown(inner, SWEEPABLE, written)
         return
@@ -83,10 +83,12 @@ def apply_overrides(scenario: Scenario, assignments: Sequence[str], source: str)
         key, value = parse_assignment(text)
         check_key(key, text)
         if key.startswith("sweep."):
-            swept[key[len("sweep."):]] = value
+            swept[key[len("sweep.") :]] = value
         elif key in swept:
-            raise UsageError(f"--set {text}: {key} is swept by the scenario ([sweep]); "
-                             f"set sweep.{key}=[...] instead")
+            raise UsageError(
+                f"--set {text}: {key} is swept by the scenario ([sweep]); "
+                f"set sweep.{key}=[...] instead"
+            )
         elif key == USERS_COUNT:
             data["users"] = _first_users(data["users"], value, text)
         elif "." in key:
@@ -101,8 +103,10 @@ def apply_overrides(scenario: Scenario, assignments: Sequence[str], source: str)
 
 def _first_users(users: list, count: object, text: str) -> list:
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= len(users):
-        raise UsageError(f"--set {text}: {USERS_COUNT} must be an integer between 1 and "
-                         f"{len(users)} (the number of users)")
+        raise UsageError(
+            f"--set {text}: {USERS_COUNT} must be an integer between 1 and "
+            f"{len(users)} (the number of users)"
+        )
     return users[:count]
 
 
@@ -115,4 +119,11 @@ def overrides_comment(assignments: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["SETTABLE", "apply_overrides", "check_key", "overrides_comment", "parse_assignment", "parse_value"]
+__all__ = [
+    "SETTABLE",
+    "apply_overrides",
+    "check_key",
+    "overrides_comment",
+    "parse_assignment",
+    "parse_value",
+]

@@ -179,11 +179,15 @@ def describe_exit(exitcode: int | None) -> str:
     number = -exitcode
     name = signal_name(number)
     if number == signal.SIGKILL:
-        return (f"killed ({name}), likely out of memory (the kernel's OOM killer sends {name}; "
-                "so does `kill -9`)")
+        return (
+            f"killed ({name}), likely out of memory (the kernel's OOM killer sends {name}; "
+            "so does `kill -9`)"
+        )
     if number == signal.SIGABRT:
-        return (f"aborted ({name}): a crash inside native code (the solver), or an allocation "
-                "refused under --max-memory")
+        return (
+            f"aborted ({name}): a crash inside native code (the solver), or an allocation "
+            "refused under --max-memory"
+        )
     if number in (signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE):
         return f"crashed ({name}) inside native code (the solver or a numerical library)"
     return f"ended by {name} from outside"
@@ -238,7 +242,9 @@ class _Worker:
 
     def __init__(self, ctx, task: Callable, report_slots: bool):
         self.conn, child = ctx.Pipe(duplex=True)
-        self.process = ctx.Process(target=_worker_main, args=(child, task, report_slots), daemon=True)
+        self.process = ctx.Process(
+            target=_worker_main, args=(child, task, report_slots), daemon=True
+        )
         with sigint_ignored():
             self.process.start()
         child.close()
@@ -261,7 +267,9 @@ class _Worker:
 
     def death(self) -> Death:
         self.process.join(STOP_S)
-        death = Death(self.case, self.process.exitcode, time.perf_counter() - self.started, self.peak_mb)
+        death = Death(
+            self.case, self.process.exitcode, time.perf_counter() - self.started, self.peak_mb
+        )
         self.close()
         return death
 
@@ -278,8 +286,12 @@ class _Worker:
             self.process.terminate()
 
 
-def run_tasks(task: Callable, cases: Sequence, workers: int,
-              on_slot: Callable[[object, int, int], None] | None = None) -> Iterator[tuple[str, object]]:
+def run_tasks(
+    task: Callable,
+    cases: Sequence,
+    workers: int,
+    on_slot: Callable[[object, int, int], None] | None = None,
+) -> Iterator[tuple[str, object]]:
     """Run ``task(case, on_slot)`` for every case in ``workers`` processes, in the given order.
 
     Yields ("done", result) as results arrive and ("died", :class:`Death`)

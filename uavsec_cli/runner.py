@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import functools
 import threading
-import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import closing, contextmanager
@@ -29,8 +28,8 @@ import pyarrow.parquet as pq
 
 from uavsec_cli import pool as worker_pool
 from uavsec_cli import store
-from uavsec_cli.records import CaseResult
 from uavsec_cli.errors import UsageError
+from uavsec_cli.records import CaseResult
 from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
 
 CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
@@ -38,8 +37,16 @@ EXECUTORS = ("local", "dask")
 DASK_MISSING = "the dask executor needs the distributed package: pip install 'uavsec[dask]'"
 DASK_CLOSE_S = 10  # longest wait for the Dask client to close [s]
 SUMMARY_COLUMNS = (
-    "case_id", "method", "seed", "status", "n_slots", "reached_goal", "final_distance_m",
-    "mean_secrecy_bps_hz", "mean_transmit_power_w", "wall_s",
+    "case_id",
+    "method",
+    "seed",
+    "status",
+    "n_slots",
+    "reached_goal",
+    "final_distance_m",
+    "mean_secrecy_bps_hz",
+    "mean_transmit_power_w",
+    "wall_s",
 )
 
 
@@ -100,9 +107,13 @@ def _case_head(case) -> str:
     return f"{head}{', ' + swept if swept else ''})"
 
 
-def execute_case(case_fn: CaseFn, case, swept: Sequence[pa.Field],
-                 on_slot: Callable[[int, int], None] | None = None,
-                 max_memory: int | None = None) -> CaseOutcome:
+def execute_case(
+    case_fn: CaseFn,
+    case,
+    swept: Sequence[pa.Field],
+    on_slot: Callable[[int, int], None] | None = None,
+    max_memory: int | None = None,
+) -> CaseOutcome:
     """Run one case and convert its rows to Arrow tables.
 
     Any exception from ``case_fn`` (or from rows that break the schema) makes
@@ -124,29 +135,49 @@ def outcome_of(case, computed: worker_pool.Computed, swept: Sequence[pa.Field]) 
             row.setdefault("peak_rss_mb", computed.peak_rss_mb)
             full = CaseResult(row, result.slots, result.users, result.iterations, result.log)
             tables, log = store.case_tables(full, swept), result.log
-            return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
+            return CaseOutcome(
+                case.case_id, tables["cases"].column("status")[0].as_py(), tables, log
+            )
         except Exception:
-            computed = worker_pool.Computed(None, computed.wall_s, computed.peak_rss_mb,
-                                            traceback.format_exc())
+            computed = worker_pool.Computed(
+                None, computed.wall_s, computed.peak_rss_mb, traceback.format_exc()
+            )
     tables = _failed_tables(case, swept, computed.wall_s, computed.peak_rss_mb)
-    return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables,
-                       _failure_log(case, computed.traceback))
+    return CaseOutcome(
+        case.case_id,
+        tables["cases"].column("status")[0].as_py(),
+        tables,
+        _failure_log(case, computed.traceback),
+    )
 
 
 def _failed_tables(case, swept, wall_s: float, peak_rss_mb: float | None) -> dict[str, pa.Table]:
     """The tables of a case that could not run: one ``cases`` row, status failed."""
     solver = getattr(getattr(case, "scenario", None), "solver", None)
-    row = store.failed_case_row(case.case_id, case.method, case.seed, dict(case.swept), wall_s,
-                                getattr(solver, "method", None), peak_rss_mb=peak_rss_mb)
+    row = store.failed_case_row(
+        case.case_id,
+        case.method,
+        case.seed,
+        dict(case.swept),
+        wall_s,
+        getattr(solver, "method", None),
+        peak_rss_mb=peak_rss_mb,
+    )
     return store.case_tables(CaseResult(row), swept)
 
 
 def died_outcome(death: worker_pool.Death, swept: Sequence[pa.Field]) -> CaseOutcome:
     """The failed case of a worker that died while running it, with the cause as its log."""
     case = death.case
-    seen = (f", last seen at {death.peak_rss_mb:.0f} MB resident" if death.peak_rss_mb is not None else "")
-    log = (f"{_case_head(case)}\n\nits worker process died after {death.wall_s:.1f} s{seen}: "
-           f"{death.cause}\n(exit code {death.exitcode}; the other cases ran on in a new worker)\n")
+    seen = (
+        f", last seen at {death.peak_rss_mb:.0f} MB resident"
+        if death.peak_rss_mb is not None
+        else ""
+    )
+    log = (
+        f"{_case_head(case)}\n\nits worker process died after {death.wall_s:.1f} s{seen}: "
+        f"{death.cause}\n(exit code {death.exitcode}; the other cases ran on in a new worker)\n"
+    )
     tables = _failed_tables(case, swept, death.wall_s, death.peak_rss_mb)
     return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
 
@@ -154,16 +185,23 @@ def died_outcome(death: worker_pool.Death, swept: Sequence[pa.Field]) -> CaseOut
 # --------------------------------------------------------------------------- execution
 
 
-def _run_inline(case_fn: CaseFn, cases: Sequence, swept, reporter,
-                max_memory: int | None = None) -> Iterator[CaseOutcome]:
+def _run_inline(
+    case_fn: CaseFn, cases: Sequence, swept, reporter, max_memory: int | None = None
+) -> Iterator[CaseOutcome]:
     """Run cases one after another in this process, with a per-case slot bar."""
     for case in cases:
         reporter.case_started(case)
         yield execute_case(case_fn, case, swept, on_slot=reporter.on_slot, max_memory=max_memory)
 
 
-def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=None,
-              max_memory: int | None = None) -> Iterator[CaseOutcome]:
+def _run_pool(
+    case_fn: CaseFn,
+    cases: Sequence,
+    swept,
+    workers: int,
+    reporter=None,
+    max_memory: int | None = None,
+) -> Iterator[CaseOutcome]:
     """Run cases in worker processes (uavsec_cli.pool); yield outcomes as they complete.
 
     A worker that dies mid-case gives that case a failed outcome naming the
@@ -187,7 +225,11 @@ def _run_pool(case_fn: CaseFn, cases: Sequence, swept, workers: int, reporter=No
     events = worker_pool.run_tasks(task, cases, workers, on_slot if slot_bar else None)
     with closing(events):
         for kind, value in events:
-            yield outcome_of(value.case, value, swept) if kind == "done" else died_outcome(value, swept)
+            yield (
+                outcome_of(value.case, value, swept)
+                if kind == "done"
+                else died_outcome(value, swept)
+            )
 
 
 def dask_available() -> bool:
@@ -202,8 +244,9 @@ def dask_available() -> bool:
 _CASE_LOCK = threading.Lock()
 
 
-def execute_case_serially(case_fn: CaseFn, case, swept: Sequence[pa.Field],
-                          max_memory: int | None = None) -> CaseOutcome:
+def execute_case_serially(
+    case_fn: CaseFn, case, swept: Sequence[pa.Field], max_memory: int | None = None
+) -> CaseOutcome:
     """:func:`execute_case`, one at a time per process: the Dask task.
 
     A Dask worker may run several tasks at once in threads, but the compiled
@@ -224,12 +267,20 @@ def _dask_client(scheduler: str):
     try:
         return distributed.Client(scheduler, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        raise UsageError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
-                         f"{type(exc).__name__}: {exc}", key="--scheduler") from None
+        raise UsageError(
+            f"cannot connect to the Dask scheduler at {scheduler!r}: {type(exc).__name__}: {exc}",
+            key="--scheduler",
+        ) from None
 
 
-def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
-              client=None, max_memory: int | None = None) -> Iterator[CaseOutcome]:
+def _run_dask(
+    case_fn: CaseFn,
+    cases: Sequence,
+    swept,
+    scheduler: str,
+    client=None,
+    max_memory: int | None = None,
+) -> Iterator[CaseOutcome]:
     """Run cases on the Dask cluster at ``scheduler``; yield outcomes as they complete.
 
     ``pure=False``: every case is its own task, never deduplicated or served
@@ -249,8 +300,14 @@ def _run_dask(case_fn: CaseFn, cases: Sequence, swept, scheduler: str,
         client = _dask_client(scheduler)
     futures: list = []
     try:
-        futures = client.map(execute_case_serially, [case_fn] * len(cases), list(cases),
-                             [tuple(swept)] * len(cases), [max_memory] * len(cases), pure=False)
+        futures = client.map(
+            execute_case_serially,
+            [case_fn] * len(cases),
+            list(cases),
+            [tuple(swept)] * len(cases),
+            [max_memory] * len(cases),
+            pure=False,
+        )
         case_of = {fut.key: case for fut, case in zip(futures, cases)}
         for fut in distributed.as_completed(futures, loop=client.loop):  # wakes every 0.1 s
             try:
@@ -274,8 +331,10 @@ def _lost_outcome(case, swept, exc: BaseException) -> CaseOutcome:
     """The failed case of a Dask task that did not return (e.g. KilledWorker: its worker died)."""
     cause = f"{type(exc).__name__}: {exc}"
     if type(exc).__name__ == "KilledWorker":
-        cause += ("\n(the Dask worker running it died, e.g. killed by the OS for its memory, "
-                  "as often as the scheduler allows; the other cases ran on)")
+        cause += (
+            "\n(the Dask worker running it died, e.g. killed by the OS for its memory, "
+            "as often as the scheduler allows; the other cases ran on)"
+        )
     log = f"{_case_head(case)}\n\nthe Dask task did not return: {cause}\n"
     tables = _failed_tables(case, swept, float("nan"), None)
     return CaseOutcome(case.case_id, tables["cases"].column("status")[0].as_py(), tables, log)
@@ -316,8 +375,12 @@ class _RichProgress:
     def case_started(self, case) -> None:
         """Reset the slot bar for a new case."""
         if self.slot_task is not None:
-            self.progress.reset(self.slot_task, total=None, visible=True,
-                                description=f"  {case.method} {case.case_id}")
+            self.progress.reset(
+                self.slot_task,
+                total=None,
+                visible=True,
+                description=f"  {case.method} {case.case_id}",
+            )
 
     def on_slot(self, slot_index: int, max_slots: int) -> None:
         """Called by the case function after each slot."""
@@ -340,11 +403,23 @@ def _reporter(enabled: bool, n_cases: int, n_skipped: int, inline: bool):
         yield _NoProgress()
         return
     from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns, console=Console(stderr=True)) as progress:
         reporter = _RichProgress(progress, n_cases, n_skipped, inline)
         try:
@@ -377,8 +452,11 @@ def _split_done(root: Path, cases: Sequence, schema: pa.Schema, force: bool):
     if force:
         return list(cases), []
     complete = store.completed_case_ids(root)
-    done = [c for c in cases if c.case_id in complete
-            and store.stored_schema_matches(root, c.case_id, schema)]
+    done = [
+        c
+        for c in cases
+        if c.case_id in complete and store.stored_schema_matches(root, c.case_id, schema)
+    ]
     done_ids = {c.case_id for c in done}
     return [c for c in cases if c.case_id not in done_ids], done
 
@@ -391,30 +469,56 @@ def _remove_stale(root: Path, cases: Sequence) -> list[str]:
     return stale
 
 
-def _new_manifest(scenario, cases, done, workers, force, stale, root,
-                  executor="local", scheduler=None) -> dict:
+def _new_manifest(
+    scenario, cases, done, workers, force, stale, root, executor="local", scheduler=None
+) -> dict:
     """The manifest at the start of a run: every case pending or already stored."""
     statuses = store.stored_statuses(root, [c.case_id for c in done])
     entries = {
-        c.case_id: {"method": c.method, "seed": c.seed, "swept": dict(c.swept),
-                    "status": statuses.get(c.case_id, "pending"), "resumed": c.case_id in statuses}
+        c.case_id: {
+            "method": c.method,
+            "seed": c.seed,
+            "swept": dict(c.swept),
+            "status": statuses.get(c.case_id, "pending"),
+            "resumed": c.case_id in statuses,
+        }
         for c in cases
     }
     return {
-        "scenario": scenario.name, "figure": scenario.figure,
-        "versions": store.package_versions(), "git_commit": store.git_commit(),
-        "started_at": store.now_iso(), "ended_at": None, "state": "running",
-        "executor": executor, "scheduler": scheduler,
-        "workers": workers if executor == "local" else None, "force": force, "n_cases": len(cases),
-        "removed_stale_cases": stale, "cases": entries,
+        "scenario": scenario.name,
+        "figure": scenario.figure,
+        "versions": store.package_versions(),
+        "git_commit": store.git_commit(),
+        "started_at": store.now_iso(),
+        "ended_at": None,
+        "state": "running",
+        "executor": executor,
+        "scheduler": scheduler,
+        "workers": workers if executor == "local" else None,
+        "force": force,
+        "n_cases": len(cases),
+        "removed_stale_cases": stale,
+        "cases": entries,
     }
 
 
-def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int = 2,
-              force: bool = False, progress: bool = True, *, scenario_text: str | None = None,
-              label: str | None = None, executor: str = "local",
-              scheduler: str | None = None, isolate: bool = False, max_memory: int | None = None,
-              cost: Callable | None = None) -> list[dict]:
+def run_sweep(
+    scenario,
+    cases: Sequence,
+    out_dir,
+    case_fn: CaseFn,
+    workers: int = 2,
+    force: bool = False,
+    progress: bool = True,
+    *,
+    scenario_text: str | None = None,
+    label: str | None = None,
+    executor: str = "local",
+    scheduler: str | None = None,
+    isolate: bool = False,
+    max_memory: int | None = None,
+    cost: Callable | None = None,
+) -> list[dict]:
     """Run every incomplete case of a scenario and store the results.
 
     Parameters
@@ -488,16 +592,19 @@ def run_sweep(scenario, cases: Sequence, out_dir, case_fn: CaseFn, workers: int 
         store.clean_partial(root)
         swept = store.sweep_fields(scenario)
         stale = _remove_stale(root, cases)
-        store.write_scenario_text(root, scenario_text if scenario_text is not None
-                                  else _resolved_text(scenario))
+        store.write_scenario_text(
+            root, scenario_text if scenario_text is not None else _resolved_text(scenario)
+        )
         todo, done = _split_done(root, cases, store.table_schema("cases", swept), force)
-        manifest = _new_manifest(scenario, cases, done, workers, force, stale, root,
-                                 executor, scheduler)
+        manifest = _new_manifest(
+            scenario, cases, done, workers, force, stale, root, executor, scheduler
+        )
         store.write_manifest(root, manifest)
         try:
             plan = _Plan(workers, isolate, max_memory, scheduler if executor == "dask" else None)
-            _run_and_store(root, case_fn, longest_first(todo, cost), swept, plan, progress,
-                           len(done), manifest)
+            _run_and_store(
+                root, case_fn, longest_first(todo, cost), swept, plan, progress, len(done), manifest
+            )
             manifest["state"] = "finished"
         except KeyboardInterrupt:
             manifest["state"] = "interrupted"
@@ -549,8 +656,9 @@ def _run_and_store(root, case_fn, todo, swept, plan: _Plan, progress, n_done, ma
             _close_client(client)
 
 
-def _compute_and_store(root, case_fn, todo, swept, plan: _Plan, progress, n_done, manifest,
-                       client) -> None:
+def _compute_and_store(
+    root, case_fn, todo, swept, plan: _Plan, progress, n_done, manifest, client
+) -> None:
     """The body of :func:`_run_and_store`, once the Dask client (if any) is connected."""
     workers = min(plan.workers, len(todo))
     local = plan.scheduler is None
@@ -589,7 +697,19 @@ def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[di
     return rows
 
 
-__all__ = ["CaseFnRef", "CaseOutcome", "ResultsInUseError", "dask_available", "died_outcome", "execute_case",
-           "longest_first", "outcome_of",
-           "execute_case_serially", "run_sweep", "sweep_summary", "SUMMARY_COLUMNS", "EXECUTORS",
-           "DASK_MISSING"]
+__all__ = [
+    "CaseFnRef",
+    "CaseOutcome",
+    "ResultsInUseError",
+    "dask_available",
+    "died_outcome",
+    "execute_case",
+    "longest_first",
+    "outcome_of",
+    "execute_case_serially",
+    "run_sweep",
+    "sweep_summary",
+    "SUMMARY_COLUMNS",
+    "EXECUTORS",
+    "DASK_MISSING",
+]

@@ -25,8 +25,11 @@ POLL_S = 0.1  # how often the watcher checks whether it should stop [s]
 
 def _supported() -> bool:
     """True where the mechanism works: POSIX signal masks, called from the main thread."""
-    return (hasattr(signal, "pthread_sigmask") and hasattr(signal, "sigtimedwait")
-            and threading.current_thread() is threading.main_thread())
+    return (
+        hasattr(signal, "pthread_sigmask")
+        and hasattr(signal, "sigtimedwait")
+        and threading.current_thread() is threading.main_thread()
+    )
 
 
 def _took_sigint(timeout: float) -> bool:

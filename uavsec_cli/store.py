@@ -30,7 +30,7 @@ import platform
 import subprocess
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -73,29 +73,66 @@ LOG_DIR = "logs"
 TMP_MARK = ".tmp-"
 
 _CASES_TYPES = {
-    "case_id": STR, "method": STR, "seed": I64, "status": STR, "n_slots": I64,
-    "reached_goal": BOOL, "final_distance_m": F64, "mean_secrecy_bps_hz": F64,
-    "mean_total_power_w": F64, "mean_transmit_power_w": F64, "energy_j": F64,
-    "wall_s": F64, "solver_s": F64, "method_solver": STR, "peak_rss_mb": F64,
-    "robust_design": BOOL, "n_eavesdroppers": I64, "n_protected": I64,
-    "eve_true_x_m": F64_LIST, "eve_true_y_m": F64_LIST,
-    **{name: F64 for name in ("mean_secrecy_true_bps_hz", "mean_eve_rate_true_bps_hz", "mean_secrecy_worst_bps_hz",
-                              "mean_eve_rate_worst_bps_hz", "eve_outage_fraction", "max_eve_gap_bps_hz")},
+    "case_id": STR,
+    "method": STR,
+    "seed": I64,
+    "status": STR,
+    "n_slots": I64,
+    "reached_goal": BOOL,
+    "final_distance_m": F64,
+    "mean_secrecy_bps_hz": F64,
+    "mean_total_power_w": F64,
+    "mean_transmit_power_w": F64,
+    "energy_j": F64,
+    "wall_s": F64,
+    "solver_s": F64,
+    "method_solver": STR,
+    "peak_rss_mb": F64,
+    "robust_design": BOOL,
+    "n_eavesdroppers": I64,
+    "n_protected": I64,
+    "eve_true_x_m": F64_LIST,
+    "eve_true_y_m": F64_LIST,
+    **{
+        name: F64
+        for name in (
+            "mean_secrecy_true_bps_hz",
+            "mean_eve_rate_true_bps_hz",
+            "mean_secrecy_worst_bps_hz",
+            "mean_eve_rate_worst_bps_hz",
+            "eve_outage_fraction",
+            "max_eve_gap_bps_hz",
+        )
+    },
 }
 _SLOTS_TYPES = {
     **{name: F64 for name in SLOTS_COLUMNS},
-    "case_id": STR, "slot": I64, "feasible": BOOL, "inner_iterations": I64, "status": STR,
-    "w_re": F64_LIST, "w_im": F64_LIST, "m_re": F64_LIST, "m_im": F64_LIST,
-    "eve_rate_true_each_bps_hz": F64_LIST, "eve_outage": BOOL,
+    "case_id": STR,
+    "slot": I64,
+    "feasible": BOOL,
+    "inner_iterations": I64,
+    "status": STR,
+    "w_re": F64_LIST,
+    "w_im": F64_LIST,
+    "m_re": F64_LIST,
+    "m_im": F64_LIST,
+    "eve_rate_true_each_bps_hz": F64_LIST,
+    "eve_outage": BOOL,
 }
 _USERS_TYPES = {**{name: F64 for name in USERS_COLUMNS}, "case_id": STR, "slot": I64, "user": I64}
 _ITERATIONS_TYPES = {
     **{name: F64 for name in ITERATIONS_COLUMNS},
-    "case_id": STR, "slot": I64, "iteration": I64, "stage": STR, "status": STR,
+    "case_id": STR,
+    "slot": I64,
+    "iteration": I64,
+    "stage": STR,
+    "status": STR,
 }
 _TYPES = {
-    "cases": _CASES_TYPES, "slots": _SLOTS_TYPES,
-    "users": _USERS_TYPES, "iterations": _ITERATIONS_TYPES,
+    "cases": _CASES_TYPES,
+    "slots": _SLOTS_TYPES,
+    "users": _USERS_TYPES,
+    "iterations": _ITERATIONS_TYPES,
 }
 
 
@@ -121,7 +158,9 @@ def swept_type(values: Sequence) -> pa.DataType:
         return F64
     if values and all(isinstance(v, str) for v in values):
         return STR
-    if values and all(isinstance(v, (list, tuple)) and all(_is_number(x) for x in v) for v in values):
+    if values and all(
+        isinstance(v, (list, tuple)) and all(_is_number(x) for x in v) for v in values
+    ):
         return F64_LIST
     return STR
 
@@ -193,14 +232,35 @@ def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str,
     return out
 
 
-def failed_case_row(case_id: str, method: str, seed: int, swept: Mapping, wall_s: float,
-                    method_solver: str | None = None, peak_rss_mb: float | None = None) -> dict:
+def failed_case_row(
+    case_id: str,
+    method: str,
+    seed: int,
+    swept: Mapping,
+    wall_s: float,
+    method_solver: str | None = None,
+    peak_rss_mb: float | None = None,
+) -> dict:
     """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
     row = {name: math.nan for name in CASES_COLUMNS}
-    row.update(case_id=case_id, method=method, seed=seed, status=STATUS_FAILED,
-               n_slots=0, reached_goal=False, wall_s=wall_s, solver_s=0.0, energy_j=math.nan,
-               method_solver=method_solver, peak_rss_mb=peak_rss_mb, robust_design=None, n_eavesdroppers=None, n_protected=None,
-               eve_true_x_m=None, eve_true_y_m=None)
+    row.update(
+        case_id=case_id,
+        method=method,
+        seed=seed,
+        status=STATUS_FAILED,
+        n_slots=0,
+        reached_goal=False,
+        wall_s=wall_s,
+        solver_s=0.0,
+        energy_j=math.nan,
+        method_solver=method_solver,
+        peak_rss_mb=peak_rss_mb,
+        robust_design=None,
+        n_eavesdroppers=None,
+        n_protected=None,
+        eve_true_x_m=None,
+        eve_true_y_m=None,
+    )
     row.update(swept)
     return row
 
@@ -341,7 +401,9 @@ def clean_partial(root: str | os.PathLike) -> list[Path]:
         removed += [case_path(root, table, cid) for cid in _case_ids_in(root / table) - complete]
     logs = root / LOG_DIR
     if logs.is_dir():
-        removed += [p for p in logs.glob("*.log") if p.stem not in complete and p.name != "error.log"]
+        removed += [
+            p for p in logs.glob("*.log") if p.stem not in complete and p.name != "error.log"
+        ]
     for path in removed:
         path.unlink(missing_ok=True)
     return removed
@@ -364,7 +426,7 @@ def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
 # --------------------------------------------------------------------------- reading
 
 
-def read_table(results_dir: str | os.PathLike, table: str) -> "pd.DataFrame":
+def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
     """All case files of one table, concatenated and sorted by case, slot, user, iteration.
 
     Only complete cases are read. With no case, the result is empty but has
@@ -400,8 +462,12 @@ def git_commit() -> str | None:
     """``git rev-parse HEAD`` in the package's directory, or None if that fails."""
     try:
         done = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-            capture_output=True, text=True, timeout=5, check=False,
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
         )
     except (OSError, subprocess.SubprocessError):
         return None
@@ -411,7 +477,7 @@ def git_commit() -> str | None:
 
 def now_iso() -> str:
     """The current UTC time, ISO 8601."""
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def write_manifest(root: Path, manifest: Mapping) -> None:

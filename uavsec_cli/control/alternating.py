@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ..subproblems.artificial_noise import ArtificialNoiseProblem
 from ..subproblems.base import SolveStats, Subproblem
 from ..subproblems.beamforming import BeamformingProblem
@@ -30,15 +28,20 @@ class Subproblems:
     """The three compiled problems of one shape (K, N, H, P4's forms, protected points) and method."""
 
     trajectory: TrajectoryProblem | None
-    beamforming: "Subproblem | SlotChunks | None"
-    noise: "Subproblem | SlotChunks | None"
+    beamforming: Subproblem | SlotChunks | None
+    noise: Subproblem | SlotChunks | None
 
 
 PARTS = ("trajectory", "beamforming", "noise")
 
 
-def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp",
-                    parts: tuple[str, ...] = PARTS) -> Subproblems:
+def subproblems_for(
+    data: CaseData,
+    slots: int,
+    reuse: bool = True,
+    method: str = "sdp",
+    parts: tuple[str, ...] = PARTS,
+) -> Subproblems:
     """Compiled problems for this shape and solver method, each built once per process.
 
     Each problem is compiled (cvxpy Parameters, DPP) on its first solve and
@@ -46,16 +49,32 @@ def subproblems_for(data: CaseData, slots: int, reuse: bool = True, method: str 
     None), so BCD's long P4 does not bring along P5/P6 of the same length.
     """
     if method not in METHOD_CLASSES:
-        raise ValueError(f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}")
+        raise ValueError(
+            f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}"
+        )
     descent = data.propulsion.descent_power
-    shape_key = (data.K, data.N, slots, data.distance_form, data.power_bound, descent, reuse, method, data.P)
-    shape = dict(distance_form=data.distance_form, power_bound=data.power_bound, descent_power=descent)
+    shape_key = (
+        data.K,
+        data.N,
+        slots,
+        data.distance_form,
+        data.power_bound,
+        descent,
+        reuse,
+        method,
+        data.P,
+    )
+    shape = dict(
+        distance_form=data.distance_form, power_bound=data.power_bound, descent_power=descent
+    )
     if (parts, *shape_key) in _CACHE:
         return _CACHE[(parts, *shape_key)]
     beams, noise = METHOD_CLASSES[method]
     builders = {
         # points: the eavesdropper positions each eavesdropper-rate bound is written for
-        "trajectory": lambda: TrajectoryProblem(data.K, data.N, slots, reuse=reuse, points=data.P, **shape),
+        "trajectory": lambda: TrajectoryProblem(
+            data.K, data.N, slots, reuse=reuse, points=data.P, **shape
+        ),
         "beamforming": lambda: beams(data.K, data.N, slots, reuse=reuse, points=data.P),
         "noise": lambda: noise(data.K, data.N, slots, reuse=reuse, points=data.P),
     }
@@ -115,25 +134,33 @@ class SlotChunks:
         done = 0  # slots before this are solved
         for a in self.starts:
             b = a + H
-            part = Iterate(q=it.q[a:b + 1], v=it.v[a:b], W=it.W[a:b], M=it.M[a:b])
+            part = Iterate(q=it.q[a : b + 1], v=it.v[a:b], W=it.W[a:b], M=it.M[a:b])
             out, stats = self.inner.step(part, data)
-            new.W[done:b], new.M[done:b] = out.W[done - a:], out.M[done - a:]
+            new.W[done:b], new.M[done:b] = out.W[done - a :], out.M[done - a :]
             done = b
             solver_s, wall_s, ok = solver_s + stats.solver_s, wall_s + stats.wall_s, ok and stats.ok
             statuses.append((a, b, stats.status))
         kinds = {status for _, _, status in statuses}
-        status = kinds.pop() if len(kinds) == 1 else "; ".join(
-            f"slots {a}-{b - 1}: {status}" for a, b, status in statuses)
+        status = (
+            kinds.pop()
+            if len(kinds) == 1
+            else "; ".join(f"slots {a}-{b - 1}: {status}" for a, b, status in statuses)
+        )
         return new, SolveStats(status, solver_s, wall_s, ok, "")
 
 
-def bcd_subproblems(data: CaseData, slots: int, reuse: bool = True, method: str = "sdp") -> Subproblems:
+def bcd_subproblems(
+    data: CaseData, slots: int, reuse: bool = True, method: str = "sdp"
+) -> Subproblems:
     """BCD's problems: P4 over all ``slots`` jointly, P5.2 and P6.1 in chunks of :data:`BCD_CHUNK`."""
     chunk = min(BCD_CHUNK, slots)
     joint_p4 = subproblems_for(data, slots, reuse, method, parts=("trajectory",))
     chunked = subproblems_for(data, chunk, reuse, method, parts=("beamforming", "noise"))
-    return Subproblems(joint_p4.trajectory, SlotChunks(chunked.beamforming, slots),
-                       SlotChunks(chunked.noise, slots))
+    return Subproblems(
+        joint_p4.trajectory,
+        SlotChunks(chunked.beamforming, slots),
+        SlotChunks(chunked.noise, slots),
+    )
 
 
 @dataclass
@@ -146,14 +173,29 @@ class Outcome:
     failures: list[str] = field(default_factory=list)
 
 
-def _record(stage: str, iteration: int, it: Iterate, data: CaseData, solver_s: float, status: str) -> dict:
+def _record(
+    stage: str, iteration: int, it: Iterate, data: CaseData, solver_s: float, status: str
+) -> dict:
     ev = evaluate(it, data)
-    return dict(iteration=iteration, stage=stage, objective=ev.objective, violation=ev.violation,
-                penalized_objective=ev.penalized, solver_s=solver_s, status=status)
+    return dict(
+        iteration=iteration,
+        stage=stage,
+        objective=ev.objective,
+        violation=ev.violation,
+        penalized_objective=ev.penalized,
+        solver_s=solver_s,
+        status=status,
+    )
 
 
-def alternate(it: Iterate, data: CaseData, problems: Subproblems, v_prev, rounds: int,
-              converge_tol: float | None = None) -> Outcome:
+def alternate(
+    it: Iterate,
+    data: CaseData,
+    problems: Subproblems,
+    v_prev,
+    rounds: int,
+    converge_tol: float | None = None,
+) -> Outcome:
     """Run ``rounds`` rounds of P4, P5.2, P6.1 from ``it``.
 
     With ``converge_tol`` set, stop early once a whole round lowers Phi by less
@@ -162,8 +204,11 @@ def alternate(it: Iterate, data: CaseData, problems: Subproblems, v_prev, rounds
     out = Outcome(iterate=it, records=[_record("init", 0, it, data, 0.0, "")])
     last_phi = out.records[0]["penalized_objective"]
     for n in range(1, rounds + 1):
-        for problem, stage in ((problems.trajectory, "P4"), (problems.beamforming, "P5"),
-                               (problems.noise, "P6")):
+        for problem, stage in (
+            (problems.trajectory, "P4"),
+            (problems.beamforming, "P5"),
+            (problems.noise, "P6"),
+        ):
             if stage == "P4":
                 it, stats = problem.step(it, data, v_prev=v_prev)
             else:

@@ -22,7 +22,9 @@ class CaseData:
     """Geometry, limits and weights of one case in SI units."""
 
     users: np.ndarray  # (K, 3) ground positions [m], z = 0
-    eve_points: np.ndarray  # (P, 3) the points the design protects [m]: per eavesdropper, centre first
+    eve_points: (
+        np.ndarray
+    )  # (P, 3) the points the design protects [m]: per eavesdropper, centre first
     eve_owner: np.ndarray  # (P,) which eavesdropper each protected point belongs to
     eve_estimates: np.ndarray  # (E, 3) estimated positions, the discs' centres [m]
     eve_radii: np.ndarray  # (E,) error radii [m]
@@ -134,12 +136,22 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
         pts = protected_points(c, r if robust else 0.0, scenario.robust.samples)
         points.append(pts)
         owner += [e] * len(pts)
-    true = np.array([
-        [r.true_position_m[0], r.true_position_m[1], 0.0] if r.true_position_m is not None
-        else true_position(c, r.error_radius_m, seed, e)
-        for e, (r, c) in enumerate(zip(regions, estimates))])
-    return dict(eve_points=np.vstack(points), eve_owner=np.array(owner), eve_estimates=estimates,
-                eve_radii=radii, eve_true=true, robust=robust)
+    true = np.array(
+        [
+            [r.true_position_m[0], r.true_position_m[1], 0.0]
+            if r.true_position_m is not None
+            else true_position(c, r.error_radius_m, seed, e)
+            for e, (r, c) in enumerate(zip(regions, estimates))
+        ]
+    )
+    return dict(
+        eve_points=np.vstack(points),
+        eve_owner=np.array(owner),
+        eve_estimates=estimates,
+        eve_radii=radii,
+        eve_true=true,
+        robust=robust,
+    )
 
 
 def case_data(scenario: Scenario, seed: int = 0) -> CaseData:
@@ -213,7 +225,7 @@ class Iterate:
     W: np.ndarray  # (H, K, N, N) complex [W]
     M: np.ndarray  # (H, N, N) complex [W]
 
-    def copy(self) -> "Iterate":
+    def copy(self) -> Iterate:
         return Iterate(self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy())
 
 

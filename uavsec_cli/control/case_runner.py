@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import time
 import traceback
-from typing import Callable
-
-import numpy as np
+from collections.abc import Callable
 
 from ..records import CaseResult
 from ..scenario.schema import Case
@@ -23,7 +21,9 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     data = case_data(case.scenario, case.seed)  # the seed also draws true eavesdropper positions
     # BCD flies its whole plan, which may be longer than mpc.max_slots; a longer
     # sequence from the same seed starts with the same values.
-    n_slots = max(data.max_slots, case.scenario.bcd.slots) if case.method == "bcd" else data.max_slots
+    n_slots = (
+        max(data.max_slots, case.scenario.bcd.slots) if case.method == "bcd" else data.max_slots
+    )
     d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, n_slots, case.seed)
     swept = dict(case.swept)
     solver = case.scenario.solver.method  # "sdp" | "vector": the P5/P6 formulation
@@ -42,13 +42,17 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
             flown, final_q = fly_open_loop(plan, data, d)
         elif case.method == "bcd":
             slots = case.scenario.bcd.slots
-            plan = plan_bcd(data, bcd_subproblems(data, slots, reuse, solver), slots, on_slot=on_slot)
+            plan = plan_bcd(
+                data, bcd_subproblems(data, slots, reuse, solver), slots, on_slot=on_slot
+            )
             flown, final_q = fly_open_loop(plan, data, d)
         else:  # the loader rejects other names
             raise ValueError(f"unknown method {case.method!r}")
     except Exception:  # recorded, so that a sweep never dies on one case
-        log = (f"case {case.case_id} failed after {len(flown)} flown slots "
-               f"(method={case.method}, seed={case.seed})\n\n{traceback.format_exc()}")
+        log = (
+            f"case {case.case_id} failed after {len(flown)} flown slots "
+            f"(method={case.method}, seed={case.seed})\n\n{traceback.format_exc()}"
+        )
         if flown:  # where the flight stopped
             last = flown[-1]
             final_q = last.q + last.v * data.motion.slot_s + last.d
@@ -60,6 +64,16 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
         iterations.extend(dict(case_id=case.case_id, slot=i, **r) for r in s.iterations)
         if s.failures:
             log += f"slot {i}: solver failures: {'; '.join(s.failures)}\n"
-    crow = case_row(case.case_id, case.method, case.seed, swept, slots, final_q, data,
-                    time.perf_counter() - t0, failed="Traceback" in log, method_solver=solver)
+    crow = case_row(
+        case.case_id,
+        case.method,
+        case.seed,
+        swept,
+        slots,
+        final_q,
+        data,
+        time.perf_counter() - t0,
+        failed="Traceback" in log,
+        method_solver=solver,
+    )
     return CaseResult(case=crow, slots=slots, users=users, iterations=iterations, log=log)

@@ -22,8 +22,11 @@ class DisturbanceSequence:
         self.length = int(slots)
         self._rng = np.random.default_rng(seed)
         self._std = float(model.std_m)
-        self._drift = (np.asarray(model.wind_mps, dtype=float) * slot_s if model.model == "wind"
-                       else np.zeros(3))
+        self._drift = (
+            np.asarray(model.wind_mps, dtype=float) * slot_s
+            if model.model == "wind"
+            else np.zeros(3)
+        )
         self._zero = model.model == "none"
         self._rows = np.zeros((0, 3))
 
@@ -56,7 +59,9 @@ class ConstantSequence:
         return self._value.copy()
 
 
-def true_disturbance(model: Disturbance, slot_s: float, slots: int, seed: int) -> DisturbanceSequence:
+def true_disturbance(
+    model: Disturbance, slot_s: float, slots: int, seed: int
+) -> DisturbanceSequence:
     """What actually moves the UAV in slots 0 .. slots-1."""
     return DisturbanceSequence(model, slot_s, slots, seed)
 

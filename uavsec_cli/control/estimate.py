@@ -29,7 +29,7 @@ def case_cost(case) -> float:
     """Estimated cost of one case in slot-solves (relative units)."""
     sc = case.scenario
     K, N = len(sc.users), sc.uav.antennas
-    per_slot = K * (N ** 3 if sc.solver.method == "sdp" else N) / 64.0
+    per_slot = K * (N**3 if sc.solver.method == "sdp" else N) / 64.0
     if case.method == "bcd":
         solves = BCD_ROUNDS * sc.bcd.slots
     else:

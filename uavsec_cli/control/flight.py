@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -38,10 +38,13 @@ def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return it.v[j].copy(), rank_one_vector(it.W[j]), rank_one_vector(it.M[j]), rank1_gap(it.W[j])
 
 
-def fly_mpc(data: CaseData, disturbance: np.ndarray,
-            problems: Subproblems | Callable[[], Subproblems],
-            on_slot: Callable[[int, int], None] | None = None,
-            flown: list[FlownSlot] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
+def fly_mpc(
+    data: CaseData,
+    disturbance: np.ndarray,
+    problems: Subproblems | Callable[[], Subproblems],
+    on_slot: Callable[[int, int], None] | None = None,
+    flown: list[FlownSlot] | None = None,
+) -> tuple[list[FlownSlot], np.ndarray]:
     """Algorithm 1: re-plan every slot from the measured position, apply the first slot.
 
     ``disturbance`` (max_slots, 3) is what actually moves the UAV. Returns the
@@ -64,10 +67,21 @@ def fly_mpc(data: CaseData, disturbance: np.ndarray,
         out = alternate(warm, data, problems, v_prev, data.inner_iterations)
         plan = out.iterate
         v, w, m, gaps = applied(plan)
-        flown.append(FlownSlot(q=q.copy(), v=v, d=disturbance[i].copy(), w=w, m=m, gaps=gaps,
-                               step_wall_s=time.perf_counter() - t0, solver_s=out.solver_s,
-                               inner_iterations=data.inner_iterations, iterations=out.records,
-                               failures=out.failures))
+        flown.append(
+            FlownSlot(
+                q=q.copy(),
+                v=v,
+                d=disturbance[i].copy(),
+                w=w,
+                m=m,
+                gaps=gaps,
+                step_wall_s=time.perf_counter() - t0,
+                solver_s=out.solver_s,
+                inner_iterations=data.inner_iterations,
+                iterations=out.records,
+                failures=out.failures,
+            )
+        )
         q = q + v * data.motion.slot_s + disturbance[i]
         v_prev = v
         if on_slot is not None:
@@ -75,8 +89,13 @@ def fly_mpc(data: CaseData, disturbance: np.ndarray,
     return flown, q
 
 
-def plan_bcd(data: CaseData, problems: Subproblems, slots: int, max_rounds: int = BCD_MAX_ROUNDS,
-             on_slot: Callable[[int, int], None] | None = None) -> list[FlownSlot]:
+def plan_bcd(
+    data: CaseData,
+    problems: Subproblems,
+    slots: int,
+    max_rounds: int = BCD_MAX_ROUNDS,
+    on_slot: Callable[[int, int], None] | None = None,
+) -> list[FlownSlot]:
     """The conventional BCD benchmark: one alternating optimisation over the whole flight.
 
     Runs P4/P5.2/P6.1 to convergence over ``slots`` slots from q_A with no
@@ -84,8 +103,14 @@ def plan_bcd(data: CaseData, problems: Subproblems, slots: int, max_rounds: int 
     time and iteration records are attributed to slot 0.
     """
     t0 = time.perf_counter()
-    out = alternate(initial_iterate(data.start, data, slots), data, problems, data.v_initial,
-                    max_rounds, converge_tol=BCD_CONVERGENCE)
+    out = alternate(
+        initial_iterate(data.start, data, slots),
+        data,
+        problems,
+        data.v_initial,
+        max_rounds,
+        converge_tol=BCD_CONVERGENCE,
+    )
     it = out.iterate
     planned = []
     for j in range(slots):
@@ -105,8 +130,12 @@ def plan_bcd(data: CaseData, problems: Subproblems, slots: int, max_rounds: int 
     return planned
 
 
-def fly_open_loop(plan: list[FlownSlot], data: CaseData, disturbance: np.ndarray,
-                  on_slot: Callable[[int, int], None] | None = None) -> tuple[list[FlownSlot], np.ndarray]:
+def fly_open_loop(
+    plan: list[FlownSlot],
+    data: CaseData,
+    disturbance: np.ndarray,
+    on_slot: Callable[[int, int], None] | None = None,
+) -> tuple[list[FlownSlot], np.ndarray]:
     """Fly a precomputed plan (velocities and transmit vectors) under the true disturbance.
 
     The plan's positions are replaced by the actually reached ones; planning
@@ -115,10 +144,21 @@ def fly_open_loop(plan: list[FlownSlot], data: CaseData, disturbance: np.ndarray
     q = data.start.copy()
     flown = []
     for i, s in enumerate(plan):
-        flown.append(FlownSlot(q=q.copy(), v=s.v, d=disturbance[i].copy(), w=s.w, m=s.m, gaps=s.gaps,
-                               step_wall_s=s.step_wall_s, solver_s=s.solver_s,
-                               inner_iterations=s.inner_iterations, iterations=s.iterations,
-                               failures=s.failures))
+        flown.append(
+            FlownSlot(
+                q=q.copy(),
+                v=s.v,
+                d=disturbance[i].copy(),
+                w=s.w,
+                m=s.m,
+                gaps=s.gaps,
+                step_wall_s=s.step_wall_s,
+                solver_s=s.solver_s,
+                inner_iterations=s.inner_iterations,
+                iterations=s.iterations,
+                failures=s.failures,
+            )
+        )
         q = q + s.v * data.motion.slot_s + disturbance[i]
         if on_slot is not None:
             on_slot(i + 1, len(plan))

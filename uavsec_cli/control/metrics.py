@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.power import propulsion_power
 from ..model.channel import channel_rows
+from ..model.power import propulsion_power
 from ..model.rates import eve_rates_at, rates_vectors
 from ..records import STATUS_FAILED, STATUS_INFEASIBLE, STATUS_OK
 from .case_data import CaseData
@@ -15,7 +15,8 @@ from .objective import rate_violation
 FEASIBLE_TOL = 1e-6  # feasible = (max_violation <= 1e-6)
 # eve_outage: an eavesdropper rate above R_max (1 + OUTAGE_RTOL) + FEASIBLE_TOL. The robust design
 # protects sampled points of each disc; between them the rate may exceed R_max by its sampling gap,
-# measured below 1 % with the default 17 points a disc (docs/uncertainty.md): 2 % is its stated tolerance.
+# measured below 1 % with the default 17 points a disc (docs/uncertainty.md): 2 % is its stated
+# tolerance.
 OUTAGE_RTOL = 0.02
 SLOT_OK = "ok"  # slots.status when every solve of the slot succeeded
 STATUS_FAILURES_SHOWN = 3  # failures named in slots.status; the case log has them all
@@ -46,7 +47,9 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
     true_rows = channel_rows(q, data.eve_true, data.alpha_eve, data.channel)  # (E, N)
     C_true = eve_rates_at(true_rows, w, m, data.sigma_e2)  # (E, K)
     grid = data.eve_grid().reshape(-1, 3)
-    C_grid = eve_rates_at(channel_rows(q, grid, data.alpha_eve, data.channel), w, m, data.sigma_e2)  # (E G, K)
+    C_grid = eve_rates_at(
+        channel_rows(q, grid, data.alpha_eve, data.channel), w, m, data.sigma_e2
+    )  # (E G, K)
     true_worst, grid_worst = C_true.max(axis=0), C_grid.max(axis=0)  # (K,)
     rate_true, rate_worst = float(np.max(true_worst)), float(np.max(grid_worst))
     return dict(
@@ -55,7 +58,9 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
         secrecy_true_bps_hz=float(np.sum(np.maximum(0.0, R - true_worst))),
         eve_rate_worst_bps_hz=rate_worst,
         secrecy_worst_bps_hz=float(np.sum(np.maximum(0.0, R - grid_worst))),
-        eve_outage=bool(max(rate_true, rate_worst) > data.r_max * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL),
+        eve_outage=bool(
+            max(rate_true, rate_worst) > data.r_max * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL
+        ),
     )
 
 
@@ -83,30 +88,64 @@ def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict,
     ]
     max_violation = max(violations)
     slot = dict(
-        case_id=case_id, slot=i, t_s=i * data.motion.slot_s,
-        x_m=s.q[0], y_m=s.q[1], z_m=s.q[2], vx_mps=s.v[0], vy_mps=s.v[1], vz_mps=s.v[2],
-        dx_m=s.d[0], dy_m=s.d[1], dz_m=s.d[2],
+        case_id=case_id,
+        slot=i,
+        t_s=i * data.motion.slot_s,
+        x_m=s.q[0],
+        y_m=s.q[1],
+        z_m=s.q[2],
+        vx_mps=s.v[0],
+        vy_mps=s.v[1],
+        vz_mps=s.v[2],
+        dx_m=s.d[0],
+        dy_m=s.d[1],
+        dz_m=s.d[2],
         dist_to_goal_m=float(np.linalg.norm(s.q - data.goal)),
-        p_fly_w=p_fly, p_tx_w=p_tx, p_an_w=p_an, p_total_w=p_fly + p_tx + p_an,
+        p_fly_w=p_fly,
+        p_tx_w=p_tx,
+        p_an_w=p_an,
+        p_total_w=p_fly + p_tx + p_an,
         secrecy_sum_bps_hz=float(np.sum(Rs)),
-        feasible=bool(max_violation <= FEASIBLE_TOL), max_violation=max_violation,
-        inner_iterations=s.inner_iterations, step_wall_s=s.step_wall_s, solver_s=s.solver_s,
+        feasible=bool(max_violation <= FEASIBLE_TOL),
+        max_violation=max_violation,
+        inner_iterations=s.inner_iterations,
+        step_wall_s=s.step_wall_s,
+        solver_s=s.solver_s,
         status=slot_status(s.failures),
-        w_re=np.real(s.w).ravel().tolist(), w_im=np.imag(s.w).ravel().tolist(),
-        m_re=np.real(s.m).tolist(), m_im=np.imag(s.m).tolist(),
+        w_re=np.real(s.w).ravel().tolist(),
+        w_im=np.imag(s.w).ravel().tolist(),
+        m_re=np.real(s.m).tolist(),
+        m_im=np.imag(s.m).tolist(),
         eve_rate_design_bps_hz=float(np.max(C, initial=0.0)),
         **eve_exposure(s.q, s.w, s.m, R, data),
     )
     users = [
-        dict(case_id=case_id, slot=i, user=k, rate_bps_hz=float(R[k]), eve_rate_bps_hz=float(C[k]),
-             secrecy_bps_hz=float(Rs[k]), rank1_gap=float(s.gaps[k]))
+        dict(
+            case_id=case_id,
+            slot=i,
+            user=k,
+            rate_bps_hz=float(R[k]),
+            eve_rate_bps_hz=float(C[k]),
+            secrecy_bps_hz=float(Rs[k]),
+            rank1_gap=float(s.gaps[k]),
+        )
         for k in range(data.K)
     ]
     return slot, users
 
 
-def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict], final_q: np.ndarray,
-             data: CaseData, wall_s: float, failed: bool, method_solver: str = "sdp") -> dict:
+def case_row(
+    case_id: str,
+    method: str,
+    seed: int,
+    swept: dict,
+    slots: list[dict],
+    final_q: np.ndarray,
+    data: CaseData,
+    wall_s: float,
+    failed: bool,
+    method_solver: str = "sdp",
+) -> dict:
     """The ``cases`` row: status, arrival and means over the flown slots."""
     final_distance = float(np.linalg.norm(final_q - data.goal))
     n = len(slots)
@@ -121,24 +160,50 @@ def case_row(case_id: str, method: str, seed: int, swept: dict, slots: list[dict
     else:
         status = STATUS_INFEASIBLE
     row = dict(
-        case_id=case_id, method=method, method_solver=method_solver, seed=seed, status=status, n_slots=n,
-        reached_goal=bool(final_distance <= data.goal_tolerance_m), final_distance_m=final_distance,
-        mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"), mean_total_power_w=mean("p_total_w"),
-        mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots])) if n else float("nan"),
+        case_id=case_id,
+        method=method,
+        method_solver=method_solver,
+        seed=seed,
+        status=status,
+        n_slots=n,
+        reached_goal=bool(final_distance <= data.goal_tolerance_m),
+        final_distance_m=final_distance,
+        mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"),
+        mean_total_power_w=mean("p_total_w"),
+        mean_transmit_power_w=float(np.mean([r["p_tx_w"] + r["p_an_w"] for r in slots]))
+        if n
+        else float("nan"),
         energy_j=float(sum(r["p_total_w"] for r in slots) * data.motion.slot_s),
-        wall_s=wall_s, solver_s=float(sum(r["solver_s"] for r in slots)),
-        robust_design=data.robust, n_eavesdroppers=data.E, n_protected=data.P,
-        eve_true_x_m=data.eve_true[:, 0].tolist(), eve_true_y_m=data.eve_true[:, 1].tolist(),
-        mean_secrecy_true_bps_hz=mean("secrecy_true_bps_hz"), mean_eve_rate_true_bps_hz=mean("eve_rate_true_bps_hz"),
+        wall_s=wall_s,
+        solver_s=float(sum(r["solver_s"] for r in slots)),
+        robust_design=data.robust,
+        n_eavesdroppers=data.E,
+        n_protected=data.P,
+        eve_true_x_m=data.eve_true[:, 0].tolist(),
+        eve_true_y_m=data.eve_true[:, 1].tolist(),
+        mean_secrecy_true_bps_hz=mean("secrecy_true_bps_hz"),
+        mean_eve_rate_true_bps_hz=mean("eve_rate_true_bps_hz"),
         mean_secrecy_worst_bps_hz=mean("secrecy_worst_bps_hz"),
         mean_eve_rate_worst_bps_hz=mean("eve_rate_worst_bps_hz"),
         eve_outage_fraction=mean("eve_outage"),
-        max_eve_gap_bps_hz=float(max((r["eve_rate_worst_bps_hz"] - r["eve_rate_design_bps_hz"] for r in slots),
-                                     default=float("nan"))),
+        max_eve_gap_bps_hz=float(
+            max(
+                (r["eve_rate_worst_bps_hz"] - r["eve_rate_design_bps_hz"] for r in slots),
+                default=float("nan"),
+            )
+        ),
     )
     row.update(swept)
     return row
 
 
-__all__ = ["slot_rows", "slot_status", "case_row", "eve_exposure", "rate_violation", "FEASIBLE_TOL", "OUTAGE_RTOL",
-           "SLOT_OK"]
+__all__ = [
+    "slot_rows",
+    "slot_status",
+    "case_row",
+    "eve_exposure",
+    "rate_violation",
+    "FEASIBLE_TOL",
+    "OUTAGE_RTOL",
+    "SLOT_OK",
+]

@@ -87,8 +87,12 @@ def penalized_per_slot(it: Iterate, data: CaseData) -> np.ndarray:
     """
     R, C, common = _slot_terms(it, data)
     rank = np.sum(rank_penalty_terms(it.W), axis=-1) + rank_penalty_terms(it.M)
-    return (common - data.w_secrecy * np.sum(R - C, axis=-1)
-            + data.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1) + data.rank1_penalty * rank)
+    return (
+        common
+        - data.w_secrecy * np.sum(R - C, axis=-1)
+        + data.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1)
+        + data.rank1_penalty * rank
+    )
 
 
 def best_per_slot(it: Iterate, data: CaseData, field: str, candidates: list[np.ndarray]) -> Iterate:
@@ -104,7 +108,11 @@ def best_per_slot(it: Iterate, data: CaseData, field: str, candidates: list[np.n
     for candidate in candidates:
         finite = np.all(np.isfinite(candidate.reshape(candidate.shape[0], -1)), axis=1)
         trial = it.copy()
-        setattr(trial, field, np.where(finite.reshape((-1,) + (1,) * (candidate.ndim - 1)), candidate, current))
+        setattr(
+            trial,
+            field,
+            np.where(finite.reshape((-1,) + (1,) * (candidate.ndim - 1)), candidate, current),
+        )
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             trial_phi = penalized_per_slot(trial, data)
         better = finite & (trial_phi < phi)

@@ -9,8 +9,18 @@ from .power import PropulsionParams, hover_power, power_upper_bound, propulsion_
 from .rates import rates_matrices, rates_vectors, received_power
 
 __all__ = [
-    "ChannelParams", "channel_rows", "gram", "noise_power_w",
-    "MotionLimits", "motion_violation", "propagate",
-    "PropulsionParams", "hover_power", "power_upper_bound", "propulsion_power",
-    "rates_matrices", "rates_vectors", "received_power",
+    "ChannelParams",
+    "channel_rows",
+    "gram",
+    "noise_power_w",
+    "MotionLimits",
+    "motion_violation",
+    "propagate",
+    "PropulsionParams",
+    "hover_power",
+    "power_upper_bound",
+    "propulsion_power",
+    "rates_matrices",
+    "rates_vectors",
+    "received_power",
 ]

@@ -23,7 +23,9 @@ def propagate(q0, velocities, slot_s: float, disturbances=None) -> np.ndarray:
     steps = v * slot_s
     if disturbances is not None:
         steps = steps + np.asarray(disturbances, dtype=float).reshape(-1, 3)
-    return np.vstack([np.asarray(q0, dtype=float), np.asarray(q0, dtype=float) + np.cumsum(steps, axis=0)])
+    return np.vstack(
+        [np.asarray(q0, dtype=float), np.asarray(q0, dtype=float) + np.cumsum(steps, axis=0)]
+    )
 
 
 def motion_violation(velocities, v_prev, limits: MotionLimits, positions=None) -> np.ndarray:

@@ -119,7 +119,7 @@ def slack_bound_terms(vh_n, hover_speed: float) -> tuple[np.ndarray, np.ndarray,
     vh_n = np.asarray(vh_n, dtype=float)
     sq = np.sum(vh_n**2, axis=-1)
     y_n = induced_y(sq, hover_speed)
-    return y_n, 2.0 * vh_n / hover_speed**2, -y_n**2 - sq / hover_speed**2
+    return y_n, 2.0 * vh_n / hover_speed**2, -(y_n**2) - sq / hover_speed**2
 
 
 def slack_bound_y(v, v_n, hover_speed: float, iterations: int = 200) -> np.ndarray:

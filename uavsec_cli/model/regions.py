@@ -18,9 +18,13 @@ import numpy as np
 
 GRID_RINGS = 8  # rings of the measuring grid, at r_e * i / GRID_RINGS, i = 1 .. GRID_RINGS (the last is the rim)
 GRID_ANGLES = 16  # points per ring, at angles 2 pi (a + frac(i phi)) / GRID_ANGLES on ring i
-GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0  # phi: an irrational turn, so no grid angle is a design angle 2 pi i / n
+GOLDEN = (
+    np.sqrt(5.0) - 1.0
+) / 2.0  # phi: an irrational turn, so no grid angle is a design angle 2 pi i / n
 GRID_POINTS = 1 + GRID_RINGS * GRID_ANGLES  # 129 per disc, the centre included
-TRUE_POSITION_STREAM = 17  # second word of the true positions' seed (the disturbance uses the seed alone)
+TRUE_POSITION_STREAM = (
+    17  # second word of the true positions' seed (the disturbance uses the seed alone)
+)
 
 
 def _ground(xy) -> np.ndarray:
@@ -38,7 +42,9 @@ def protected_points(estimate, radius: float, samples: int) -> np.ndarray:
     if radius <= 0.0 or samples <= 1:
         return centre[None]
     angles = 2.0 * np.pi * np.arange(samples - 1) / (samples - 1)
-    rim = centre + radius * np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=-1)
+    rim = centre + radius * np.stack(
+        [np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=-1
+    )
     return np.vstack([centre[None], rim])
 
 
@@ -54,7 +60,12 @@ def grid_points(estimate, radius: float) -> np.ndarray:
     centre = _ground(np.asarray(estimate, dtype=float)[:2])
     i = np.arange(1, GRID_RINGS + 1)
     rings = radius * i / GRID_RINGS
-    angles = 2.0 * np.pi * (np.arange(GRID_ANGLES)[None] + np.mod(i * GOLDEN, 1.0)[:, None]) / GRID_ANGLES
+    angles = (
+        2.0
+        * np.pi
+        * (np.arange(GRID_ANGLES)[None] + np.mod(i * GOLDEN, 1.0)[:, None])
+        / GRID_ANGLES
+    )
     dx = (rings[:, None] * np.cos(angles)).ravel()
     dy = (rings[:, None] * np.sin(angles)).ravel()
     ring = centre + np.stack([dx, dy, np.zeros_like(dx)], axis=-1)
@@ -71,4 +82,6 @@ def true_position(estimate, radius: float, seed: int, index: int) -> np.ndarray:
     """
     u, v = np.random.default_rng((seed, TRUE_POSITION_STREAM, index)).random(2)
     r, a = radius * np.sqrt(u), 2.0 * np.pi * v
-    return _ground(np.asarray(estimate, dtype=float)[:2]) + np.array([r * np.cos(a), r * np.sin(a), 0.0])
+    return _ground(np.asarray(estimate, dtype=float)[:2]) + np.array(
+        [r * np.cos(a), r * np.sin(a), 0.0]
+    )

@@ -8,4 +8,12 @@
 
 from .data import FIGURES, Catalogue, PlotInputError, ResultSet, Trajectory, catalogue, load_results
 
-__all__ = ["FIGURES", "Catalogue", "PlotInputError", "ResultSet", "Trajectory", "catalogue", "load_results"]
+__all__ = [
+    "FIGURES",
+    "Catalogue",
+    "PlotInputError",
+    "ResultSet",
+    "Trajectory",
+    "catalogue",
+    "load_results",
+]

@@ -59,8 +59,9 @@ def results_folders(path: str | Path) -> list[Path]:
         return [path]
     found = sorted(p for p in path.iterdir() if store.is_results_dir(p))
     if not found:
-        raise PlotInputError(f"{path}: no uavsec results here (neither a results folder "
-                             "nor a folder of them)")
+        raise PlotInputError(
+            f"{path}: no uavsec results here (neither a results folder nor a folder of them)"
+        )
     return found
 
 
@@ -127,8 +128,9 @@ class Trajectory:
         return self.q_m[-1]
 
 
-def trajectory_from_slots(case_id: str, slots: pd.DataFrame, slot_s: float,
-                          arrived: bool = True) -> Trajectory | None:
+def trajectory_from_slots(
+    case_id: str, slots: pd.DataFrame, slot_s: float, arrived: bool = True
+) -> Trajectory | None:
     """q(i) of every slot plus q(n) = q(n-1) + v(n-1) t_c + d(n-1); None without slots."""
     if slots.empty:
         return None
@@ -141,7 +143,9 @@ def trajectory_from_slots(case_id: str, slots: pd.DataFrame, slot_s: float,
     return Trajectory(case_id, np.append(t, t[-1] + slot_s), np.vstack([q, end]), bool(arrived))
 
 
-def stack_trajectories(trajectories: Sequence[Trajectory], slot_s: float) -> tuple[np.ndarray, np.ndarray]:
+def stack_trajectories(
+    trajectories: Sequence[Trajectory], slot_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Trajectories of several seeds on one time grid: ``(t (n,), q (seeds, n, 3))``.
 
     Shorter ones are held at their final point (the UAV has arrived), so a mean
@@ -151,7 +155,7 @@ def stack_trajectories(trajectories: Sequence[Trajectory], slot_s: float) -> tup
     q = np.empty((len(trajectories), n, 3))
     for j, tr in enumerate(trajectories):
         q[j, : len(tr.q_m)] = tr.q_m
-        q[j, len(tr.q_m):] = tr.q_m[-1]
+        q[j, len(tr.q_m) :] = tr.q_m[-1]
     t0 = trajectories[0].t_s[0]
     return t0 + slot_s * np.arange(n), q
 
@@ -259,8 +263,9 @@ class ResultSet:
 
     def trajectory(self, case_id: str) -> Trajectory | None:
         """The flown path of one case (see :func:`trajectory_from_slots`), with its arrival."""
-        return trajectory_from_slots(case_id, self.slots_of(case_id), self.slot_s(case_id),
-                                     self.arrived(case_id))
+        return trajectory_from_slots(
+            case_id, self.slots_of(case_id), self.slot_s(case_id), self.arrived(case_id)
+        )
 
     def iterations_at(self, case_id: str, slot: int = 0) -> pd.DataFrame:
         """The inner iterations of one case at one slot, in order, with a ``step`` column.
@@ -272,9 +277,14 @@ class ResultSet:
         it = it[(it["case_id"] == case_id) & (it["slot"] == slot)].copy()
         rank = it["stage"].map({s: i for i, s in enumerate(STAGE_ORDER)}).fillna(len(STAGE_ORDER))
         it = it.assign(_rank=rank).sort_values(["iteration", "_rank"], kind="stable")
-        it["step"] = [0.0 if st == "init" else (n - 1) + (ROUND_STAGES.index(st) + 1) / 3
-                      if st in ROUND_STAGES else float(n)
-                      for n, st in zip(it["iteration"], it["stage"])]
+        it["step"] = [
+            0.0
+            if st == "init"
+            else (n - 1) + (ROUND_STAGES.index(st) + 1) / 3
+            if st in ROUND_STAGES
+            else float(n)
+            for n, st in zip(it["iteration"], it["stage"])
+        ]
         return it.drop(columns="_rank").reset_index(drop=True)
 
     def mean_flight_power(self) -> pd.Series:
@@ -295,7 +305,9 @@ def load_results(root: str | Path) -> ResultSet:
         scenario = load_scenario(scenario_file)
     except ScenarioError as err:
         raise PlotInputError(f"cannot read the stored scenario: {err}") from None
-    tables = {name: store.read_table(root, name) for name in ("cases", "slots", "users", "iterations")}
+    tables = {
+        name: store.read_table(root, name) for name in ("cases", "slots", "users", "iterations")
+    }
     return ResultSet(root=root, figure=figure_of(root), scenario=scenario, **tables)
 
 
@@ -321,8 +333,12 @@ def group_cases(frame: pd.DataFrame, keys: Sequence[str]) -> list[tuple[tuple, p
 
 def sort_key(value: tuple) -> tuple:
     """Order group values: numbers numerically, then everything else as text."""
-    return tuple((0, v, "") if isinstance(v, (int, float)) and not isinstance(v, bool)
-                 and not math.isnan(v) else (1, 0, json.dumps(v, default=str)) for v in value)
+    return tuple(
+        (0, v, "")
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v)
+        else (1, 0, json.dumps(v, default=str))
+        for v in value
+    )
 
 
 def band(values: Sequence[float]) -> tuple[float, float, float]:
@@ -334,7 +350,20 @@ def band(values: Sequence[float]) -> tuple[float, float, float]:
 
 
 __all__ = [
-    "FIGURES", "Catalogue", "PlotInputError", "ResultSet", "Trajectory", "band", "catalogue",
-    "figure_of", "group_cases", "load_results", "plain", "results_folders", "scenario_value", "sort_key",
-    "stack_trajectories", "trajectory_from_slots",
+    "FIGURES",
+    "Catalogue",
+    "PlotInputError",
+    "ResultSet",
+    "Trajectory",
+    "band",
+    "catalogue",
+    "figure_of",
+    "group_cases",
+    "load_results",
+    "plain",
+    "results_folders",
+    "scenario_value",
+    "sort_key",
+    "stack_trajectories",
+    "trajectory_from_slots",
 ]

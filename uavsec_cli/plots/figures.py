@@ -60,7 +60,11 @@ GOAL_COLOUR = "gold"
 METHOD_COLOURS = {"online_mpc": "tab:purple", "bcd": "tab:brown", "offline_mpc": "tab:orange"}
 FORECAST_COLOURS = {"none": "#f4a261", "mean": "#e76f51", "exact": "#9c4a00"}  # offline_mpc shades
 METHOD_ORDER = ("bcd", "offline_mpc", "online_mpc")
-METHOD_STYLES = {"online_mpc": ("-", 6.5), "offline_mpc": ("--", 2.0), "bcd": ("-.", 2.0)}  # (ls, lw)
+METHOD_STYLES = {
+    "online_mpc": ("-", 6.5),
+    "offline_mpc": ("--", 2.0),
+    "bcd": ("-.", 2.0),
+}  # (ls, lw)
 # Online MPC is a wide translucent band: a benchmark flying the same path stays visible on it.
 METHOD_ALPHA = {"online_mpc": 0.4}
 COINCIDENT_M = 1.0  # two mean paths closer than this at every slot are reported as coincident [m]
@@ -69,8 +73,12 @@ FIG2_MAX_CURVES = 8
 MISSED = dict(marker="X", ms=11, mfc="black", mec="white", mew=0.8)
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 ROUND_END = "P6"  # the stage whose value is the round's (after P6.1)
-STAGE_NAMES = {"init": "initial guess", "P4": "after P4 (trajectory)",
-               "P5": "after P5.2 (beamforming)", "P6": "after P6.1 (AN)"}
+STAGE_NAMES = {
+    "init": "initial guess",
+    "P4": "after P4 (trajectory)",
+    "P5": "after P5.2 (beamforming)",
+    "P6": "after P6.1 (AN)",
+}
 FORECAST_NAMES = {"none": "no forecast", "mean": "mean forecast", "exact": "exact forecast"}
 R_MAX_STYLES = ("-", "--", ":", "-.")
 R_MAX_MARKERS = ("o", "s", "D", "v", "P")
@@ -165,7 +173,9 @@ def _legend_rows(n_series: int) -> int:
 def _plain_log_labels(ax) -> None:
     """Log-axis tick labels as plain numbers (30, not 3 x 10^1)."""
     ax.yaxis.set_major_formatter(ticker.LogFormatter(labelOnlyBase=False))
-    ax.yaxis.set_minor_formatter(ticker.LogFormatter(labelOnlyBase=False, minor_thresholds=(1.2, 0.6)))
+    ax.yaxis.set_minor_formatter(
+        ticker.LogFormatter(labelOnlyBase=False, minor_thresholds=(1.2, 0.6))
+    )
 
 
 def _with_strip(width: float, height: float, n_series: int):
@@ -188,8 +198,15 @@ def _legend_strip(strip, series_handles: list, marker_handles: Sequence, footer:
     left, n_left = padded(series_handles)
     right, n_right = padded(marker_handles)
     handles = left + right
-    strip.legend(handles, [h.get_label() for h in handles], loc="upper center", ncols=n_left + n_right,
-                 frameon=False, columnspacing=2.2, borderaxespad=0.2)
+    strip.legend(
+        handles,
+        [h.get_label() for h in handles],
+        loc="upper center",
+        ncols=n_left + n_right,
+        frameon=False,
+        columnspacing=2.2,
+        borderaxespad=0.2,
+    )
     strip.text(0.004, 0.03, footer, ha="left", va="bottom", fontsize=7.5, color="0.45")
 
 
@@ -204,16 +221,42 @@ def _geometry(results: ResultSet, case_id: str | None = None):
     sc = results.case_scenario(case_id) if case_id else results.scenario
     users = np.array([u.position_m for u in sc.users], float).reshape(-1, 2)
     eve = eavesdropper_regions(sc)[0].position_m
-    return (users, np.array(eve, float), np.array(sc.uav.start_m, float),
-            np.array(sc.uav.goal_m, float), float(sc.mpc.goal_tolerance_m), sc)
+    return (
+        users,
+        np.array(eve, float),
+        np.array(sc.uav.start_m, float),
+        np.array(sc.uav.goal_m, float),
+        float(sc.mpc.goal_tolerance_m),
+        sc,
+    )
 
 
 def _marker_handles(tol: float) -> list:
     return [
         Line2D([], [], ls="", marker="^", ms=9, color=USER_COLOUR, mec="k", mew=0.6, label="users"),
         Line2D([], [], ls="", marker="x", ms=9, mew=2.5, color=EVE_COLOUR, label="eavesdropper"),
-        Line2D([], [], ls="", marker="o", ms=8, color=START_COLOUR, mec="k", mew=0.6, label="start $q_A$"),
-        Line2D([], [], ls="", marker="*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, label="goal $q_B$"),
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="o",
+            ms=8,
+            color=START_COLOUR,
+            mec="k",
+            mew=0.6,
+            label="start $q_A$",
+        ),
+        Line2D(
+            [],
+            [],
+            ls="",
+            marker="*",
+            ms=15,
+            color=GOAL_COLOUR,
+            mec="k",
+            mew=0.6,
+            label="goal $q_B$",
+        ),
         Line2D([], [], ls="--", color="0.25", lw=1.2, label=f"goal tolerance ({tol:g} m)"),
     ]
 
@@ -221,15 +264,37 @@ def _marker_handles(tol: float) -> list:
 def _mark_top(ax, geo) -> None:
     """Users, eavesdropper, start, goal and tolerance circle in the x-y plane."""
     users, eve, start, goal, tol, _ = geo
-    ax.scatter(users[:, 0], users[:, 1], marker="^", s=80, color=USER_COLOUR, edgecolor="k",
-               linewidth=0.6, zorder=6)
+    ax.scatter(
+        users[:, 0],
+        users[:, 1],
+        marker="^",
+        s=80,
+        color=USER_COLOUR,
+        edgecolor="k",
+        linewidth=0.6,
+        zorder=6,
+    )
     for k, (x, y) in enumerate(users):
-        ax.annotate(f"user {k + 1}", (x, y), xytext=(6, 6), textcoords="offset points",
-                    fontsize=8.5, color=USER_COLOUR, zorder=7)
+        ax.annotate(
+            f"user {k + 1}",
+            (x, y),
+            xytext=(6, 6),
+            textcoords="offset points",
+            fontsize=8.5,
+            color=USER_COLOUR,
+            zorder=7,
+        )
     # Below the users, thinner than their markers: a user next to the eavesdropper stays visible.
     ax.scatter([eve[0]], [eve[1]], marker="x", s=80, linewidth=2.0, color=EVE_COLOUR, zorder=5.5)
-    ax.annotate("eavesdropper", eve[:2], xytext=(6, -12), textcoords="offset points", fontsize=8.5,
-                color=EVE_COLOUR, zorder=7)
+    ax.annotate(
+        "eavesdropper",
+        eve[:2],
+        xytext=(6, -12),
+        textcoords="offset points",
+        fontsize=8.5,
+        color=EVE_COLOUR,
+        zorder=7,
+    )
     ax.plot(*start[:2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.plot(*goal[:2], "*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.add_patch(Circle(goal[:2], tol, fill=False, ls="--", ec="0.25", lw=1.2, zorder=5))
@@ -245,8 +310,16 @@ def _mark_profile_x(ax, geo) -> None:
     ax.plot(start[0], start[2], "o", ms=8, color=START_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.plot(goal[0], goal[2], "*", ms=15, color=GOAL_COLOUR, mec="k", mew=0.6, zorder=7)
     ax.add_patch(Circle((goal[0], goal[2]), tol, fill=False, ls="--", ec="0.25", lw=1.2, zorder=5))
-    ax.text(0.01, 0.02, "users and eavesdropper are on the ground: see the top view",
-            transform=ax.transAxes, fontsize=7.5, color="0.4", ha="left", va="bottom")
+    ax.text(
+        0.01,
+        0.02,
+        "users and eavesdropper are on the ground: see the top view",
+        transform=ax.transAxes,
+        fontsize=7.5,
+        color="0.4",
+        ha="left",
+        va="bottom",
+    )
     _altitude_limits(ax, sc)
 
 
@@ -255,8 +328,17 @@ def _altitude_limits(ax, sc) -> None:
     z_lo, z_hi = sc.limits.z_min_m, sc.limits.z_max_m
     for z, name in ((z_lo, r"$Z_{\min}$"), (z_hi, r"$Z_{\max}$")):
         ax.axhline(z, color="0.55", lw=1.0, ls="-.", zorder=1)
-        ax.text(1.0, z, f" {name}", transform=ax.get_yaxis_transform(), fontsize=8, color="0.4",
-                va="center", ha="left", clip_on=False)
+        ax.text(
+            1.0,
+            z,
+            f" {name}",
+            transform=ax.get_yaxis_transform(),
+            fontsize=8,
+            color="0.4",
+            va="center",
+            ha="left",
+            clip_on=False,
+        )
     span = z_hi - z_lo
     ax.set_ylim(z_lo - 0.12 * span, z_hi + 0.08 * span)
 
@@ -295,11 +377,18 @@ class Series:
         return [tr for tr in self.trajectories if not tr.arrived]
 
     def handle(self) -> Line2D:
-        return Line2D([], [], color=self.colour, ls=self.ls, lw=self.lw, alpha=self.alpha, label=self.label)
+        return Line2D(
+            [], [], color=self.colour, ls=self.ls, lw=self.lw, alpha=self.alpha, label=self.label
+        )
 
 
-def _series(results: ResultSet, groups, labels: Sequence[str], colours: Sequence,
-            styles: Sequence[tuple[str, float]] | None = None) -> list[Series]:
+def _series(
+    results: ResultSet,
+    groups,
+    labels: Sequence[str],
+    colours: Sequence,
+    styles: Sequence[tuple[str, float]] | None = None,
+) -> list[Series]:
     out = []
     styles = styles or [("-", 2.1)] * len(groups)
     for (_, rows), label, colour, (ls, lw) in zip(groups, labels, colours, styles):
@@ -309,8 +398,17 @@ def _series(results: ResultSet, groups, labels: Sequence[str], colours: Sequence
         first = rows["case_id"].iloc[0]
         goal = np.array(results.case_scenario(first).uav.goal_m, float)
         n = len(trajs)
-        out.append(Series(label + (f" ({n} seeds)" if n > 1 else ""), colour, trajs,
-                          results.slot_s(first), goal, ls, lw))
+        out.append(
+            Series(
+                label + (f" ({n} seeds)" if n > 1 else ""),
+                colour,
+                trajs,
+                results.slot_s(first),
+                goal,
+                ls,
+                lw,
+            )
+        )
     return out
 
 
@@ -321,9 +419,18 @@ def _path(ax, s: Series, xi: int, yi: int, with_points: bool = True) -> Line2D:
         for tr in s.trajectories:
             ax.plot(tr.q_m[:, xi], tr.q_m[:, yi], color=s.colour, lw=0.7, alpha=0.35, zorder=3)
     mean = q.mean(axis=0)
-    (line,) = ax.plot(mean[:, xi], mean[:, yi], color=s.colour, lw=s.lw, ls=s.ls, zorder=4, alpha=s.alpha,
-                      marker="." if with_points and len(mean) <= 60 and s.alpha == 1.0 else None, ms=4,
-                      label=s.label)
+    (line,) = ax.plot(
+        mean[:, xi],
+        mean[:, yi],
+        color=s.colour,
+        lw=s.lw,
+        ls=s.ls,
+        zorder=4,
+        alpha=s.alpha,
+        marker="." if with_points and len(mean) <= 60 and s.alpha == 1.0 else None,
+        ms=4,
+        label=s.label,
+    )
     ax.plot(mean[-1, xi], mean[-1, yi], "o", ms=7, mfc="white", mec=s.colour, mew=2, zorder=8)
     for tr in s.missed:
         ax.plot(tr.end[xi], tr.end[yi], ls="", zorder=9, **MISSED)
@@ -336,7 +443,9 @@ def _missed_handles(series: Sequence[Series]) -> list:
     if not missed:
         return []
     n = len(missed)
-    return [Line2D([], [], ls="", **MISSED, label=f"did not arrive ({n} flight{'s' if n != 1 else ''})")]
+    return [
+        Line2D([], [], ls="", **MISSED, label=f"did not arrive ({n} flight{'s' if n != 1 else ''})")
+    ]
 
 
 def _mark_missed_times(ax, series: Sequence[Series], values) -> None:
@@ -354,7 +463,9 @@ def _against_time(ax, s: Series, values: np.ndarray) -> Line2D:
     t, _ = s.stacked
     if s.several:
         ax.fill_between(t, values.min(axis=0), values.max(axis=0), color=s.colour, alpha=0.18, lw=0)
-    (line,) = ax.plot(t, values.mean(axis=0), color=s.colour, ls=s.ls, lw=s.lw, alpha=s.alpha, label=s.label)
+    (line,) = ax.plot(
+        t, values.mean(axis=0), color=s.colour, ls=s.ls, lw=s.lw, alpha=s.alpha, label=s.label
+    )
     return line
 
 
@@ -397,10 +508,21 @@ def _distance_t(ax, series: Sequence[Series], geo) -> None:
     for s in series:
         _, q = s.stacked
         _against_time(ax, s, np.maximum(np.linalg.norm(q - s.goal, axis=2), MIN_LOG_M))
-        _mark_missed_times(ax, [s], lambda tr: np.maximum(np.linalg.norm(tr.q_m - s.goal, axis=1), MIN_LOG_M))
+        _mark_missed_times(
+            ax,
+            [s],
+            lambda tr, goal=s.goal: np.maximum(np.linalg.norm(tr.q_m - goal, axis=1), MIN_LOG_M),
+        )
     ax.axhline(tol, color="0.25", ls="--", lw=1.2)
-    ax.text(0.01, tol, f"goal tolerance {tol:g} m", transform=ax.get_yaxis_transform(),
-            fontsize=8, color="0.3", va="bottom")
+    ax.text(
+        0.01,
+        tol,
+        f"goal tolerance {tol:g} m",
+        transform=ax.get_yaxis_transform(),
+        fontsize=8,
+        color="0.3",
+        va="bottom",
+    )
     ax.set_yscale("log")
     _plain_log_labels(ax)
     ax.set_xlabel("time t [s]")
@@ -416,11 +538,29 @@ def _final_distance_bars(ax, series: Sequence[Series], geo) -> None:
         d = s.final_distances
         mean = float(d.mean())
         xerr = [[mean - d.min()], [d.max() - mean]] if s.several else None
-        ax.barh(yi, mean, height=0.62, color=s.colour, alpha=0.85, edgecolor="k", lw=0.6,
-                hatch="//" if s.ls != "-" else None, xerr=xerr, capsize=4,
-                error_kw=dict(lw=1.1, ecolor="0.2"))
-        ax.annotate(metres(mean), (max(mean, d.max()), yi), xytext=(4, 0), textcoords="offset points",
-                    va="center", fontsize=8.5, fontweight="bold", color="0.15")
+        ax.barh(
+            yi,
+            mean,
+            height=0.62,
+            color=s.colour,
+            alpha=0.85,
+            edgecolor="k",
+            lw=0.6,
+            hatch="//" if s.ls != "-" else None,
+            xerr=xerr,
+            capsize=4,
+            error_kw=dict(lw=1.1, ecolor="0.2"),
+        )
+        ax.annotate(
+            metres(mean),
+            (max(mean, d.max()), yi),
+            xytext=(4, 0),
+            textcoords="offset points",
+            va="center",
+            fontsize=8.5,
+            fontweight="bold",
+            color="0.15",
+        )
         for tr in s.missed:
             ax.plot(np.linalg.norm(tr.end - s.goal), yi, ls="", zorder=9, **MISSED)
     ax.axvline(tol, color="0.25", ls="--", lw=1.2)
@@ -469,23 +609,41 @@ def _view_3d(ax, series: Sequence[Series], geo) -> None:
             for tr in s.trajectories:
                 ax.plot(*tr.q_m.T, color=s.colour, lw=0.6, alpha=0.3)
         ax.plot(*mean.T, color=s.colour, lw=s.lw, ls=s.ls, alpha=s.alpha)
-        ax.plot(mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8)
+        ax.plot(
+            mean[:, 0], mean[:, 1], np.zeros(len(mean)), color=s.colour, lw=0.9, ls=":", alpha=0.8
+        )
         ax.plot(*mean[-1], "o", ms=6, mfc="white", mec=s.colour, mew=2)
         for tr in s.missed:
             ax.plot(*tr.end, ls="", **MISSED)
-    ax.scatter(users[:, 0], users[:, 1], np.zeros(len(users)), marker="^", s=70, color=USER_COLOUR,
-               edgecolor="k", linewidth=0.6, depthshade=False)
+    ax.scatter(
+        users[:, 0],
+        users[:, 1],
+        np.zeros(len(users)),
+        marker="^",
+        s=70,
+        color=USER_COLOUR,
+        edgecolor="k",
+        linewidth=0.6,
+        depthshade=False,
+    )
     for k, (x, y) in enumerate(users):
         ax.text(x, y, 0, f"  user {k + 1}", fontsize=8, color=USER_COLOUR)
-    ax.scatter([eve[0]], [eve[1]], [0], marker="x", s=80, linewidth=2.5, color=EVE_COLOUR,
-               depthshade=False)
+    ax.scatter(
+        [eve[0]], [eve[1]], [0], marker="x", s=80, linewidth=2.5, color=EVE_COLOUR, depthshade=False
+    )
     ax.text(eve[0], eve[1], 0, "  eavesdropper", fontsize=8, color=EVE_COLOUR)
     for p, m, c, ms in ((start, "o", START_COLOUR, 8), (goal, "*", GOAL_COLOUR, 15)):
         ax.plot([p[0]], [p[1]], [p[2]], m, ms=ms, color=c, mec="k", mew=0.6)
         ax.plot([p[0], p[0]], [p[1], p[1]], [0, p[2]], color="0.5", lw=0.8, ls="--")
     phi = np.linspace(0, 2 * np.pi, 80)
-    ax.plot(goal[0] + tol * np.cos(phi), goal[1] + tol * np.sin(phi), np.full_like(phi, goal[2]),
-            color="0.25", ls="--", lw=1.1)
+    ax.plot(
+        goal[0] + tol * np.cos(phi),
+        goal[1] + tol * np.sin(phi),
+        np.full_like(phi, goal[2]),
+        color="0.25",
+        ls="--",
+        lw=1.1,
+    )
     ax.set_zlim(0, sc.limits.z_max_m * 1.05)
     ax.set_xlabel("x [m]", labelpad=8)
     ax.set_ylabel("y [m]", labelpad=8)
@@ -508,8 +666,10 @@ def fig2(results: ResultSet) -> Figure:
     """
     cases = results.drawable
     keys = ["method", *results.swept_keys, "seed"]
-    groups = [(tuple(plain(row[k]) for k in keys), row)
-              for _, row in results.with_keys(keys, cases).iterrows()]
+    groups = [
+        (tuple(plain(row[k]) for k in keys), row)
+        for _, row in results.with_keys(keys, cases).iterrows()
+    ]
     groups.sort(key=lambda g: sort_key(g[0]))
     left_out = max(0, len(groups) - FIG2_MAX_CURVES)
     groups = groups[:FIG2_MAX_CURVES]
@@ -524,24 +684,53 @@ def fig2(results: ResultSet) -> Figure:
         if it.empty:
             continue
         colour = colours[n % len(colours)]
-        label = ", ".join(key_label(keys[i], values[i]) for i in varying) or "per round (after P6.1)"
+        label = (
+            ", ".join(key_label(keys[i], values[i]) for i in varying) or "per round (after P6.1)"
+        )
         rounds = it[it["stage"].isin(("init", ROUND_END))]
         for ax, column in ((ax_j, "objective"), (ax_phi, "penalized_objective")):
             ax.plot(it["step"], it[column], color=colour, lw=0.9, ls=":", alpha=0.6, zorder=2)
             for stage, marker in STAGE_MARKERS.items():
                 sel = it[(it["stage"] == stage) & (stage != "init")]
-                ax.plot(sel["step"], sel[column], ls="", marker=marker, ms=4.5, color=colour, alpha=0.45,
-                        mec="none", zorder=2)
-            ax.plot(rounds["step"], rounds[column], color=colour, lw=2.6, marker="o", ms=7, mec="k",
-                    mew=0.6, zorder=4)
-        handles.append(Line2D([], [], color=colour, lw=2.6, marker="o", ms=7, mec="k", mew=0.6, label=label))
+                ax.plot(
+                    sel["step"],
+                    sel[column],
+                    ls="",
+                    marker=marker,
+                    ms=4.5,
+                    color=colour,
+                    alpha=0.45,
+                    mec="none",
+                    zorder=2,
+                )
+            ax.plot(
+                rounds["step"],
+                rounds[column],
+                color=colour,
+                lw=2.6,
+                marker="o",
+                ms=7,
+                mec="k",
+                mew=0.6,
+                zorder=4,
+            )
+        handles.append(
+            Line2D([], [], color=colour, lw=2.6, marker="o", ms=7, mec="k", mew=0.6, label=label)
+        )
         phi_round.extend(rounds["penalized_objective"])
         phi_all.extend(it["penalized_objective"])
         max_iter = max(max_iter, int(it["iteration"].max()))
     if not handles:
         for ax in (ax_j, ax_phi):
-            ax.text(0.5, 0.5, "no iteration records at slot 0", transform=ax.transAxes,
-                    ha="center", va="center", color="0.4")
+            ax.text(
+                0.5,
+                0.5,
+                "no iteration records at slot 0",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                color="0.4",
+            )
     if phi_all and min(phi_all) > 0 and max(phi_all) / min(phi_all) > 3:
         ax_phi.set_yscale("log")  # the first P5.2 removes most of the slack penalty
         _plain_log_labels(ax_phi)
@@ -551,20 +740,43 @@ def fig2(results: ResultSet) -> Figure:
     ticks = np.arange(0, max_iter + 1)
     ax_phi.set_xticks(ticks, ["0\n(init)", *[str(t) for t in ticks[1:]]])
     ax_phi.set_xlim(-0.15, max_iter + 0.15)
-    ax_phi.set_xlabel(r"inner iteration $\tau$ (each round: P4 $\rightarrow$ P5.2 $\rightarrow$ P6.1)")
+    ax_phi.set_xlabel(
+        r"inner iteration $\tau$ (each round: P4 $\rightarrow$ P5.2 $\rightarrow$ P6.1)"
+    )
     ax_j.set_ylabel("objective J")
     ax_j.set_title("Horizon objective J (exact model)")
     ax_phi.set_title(r"Penalised objective $\Phi$ = J + rate-violation and rank-one penalties")
     stage_handles = [Line2D([], [], color="0.45", lw=0.9, ls=":", label="after every stage:")]
-    stage_handles += [Line2D([], [], ls="", marker=m, ms=5, color="0.45", alpha=0.6, mec="none",
-                             label=STAGE_NAMES[s]) for s, m in STAGE_MARKERS.items() if s != "init"]
-    series = handles if len(handles) > 1 else [Line2D([], [], color=colours[0], lw=2.6, marker="o", ms=7,
-                                                       mec="k", mew=0.6,
-                                                       label="per round (after P6.1): the paper's curve")]
+    stage_handles += [
+        Line2D(
+            [], [], ls="", marker=m, ms=5, color="0.45", alpha=0.6, mec="none", label=STAGE_NAMES[s]
+        )
+        for s, m in STAGE_MARKERS.items()
+        if s != "init"
+    ]
+    series = (
+        handles
+        if len(handles) > 1
+        else [
+            Line2D(
+                [],
+                [],
+                color=colours[0],
+                lw=2.6,
+                marker="o",
+                ms=7,
+                mec="k",
+                mew=0.6,
+                label="per round (after P6.1): the paper's curve",
+            )
+        ]
+    )
     note = ""
     if len(phi_round) > 1 and max(np.diff(phi_round)) <= 1e-9 * max(1.0, abs(max(phi_round))):
         note = "per round Φ never rises; P4 can raise it within a round (beams frozen), the next P5.2 removes that"
-    extra = f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)" if left_out else ""
+    extra = (
+        f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)" if left_out else ""
+    )
     _legend_strip(strip, series, stage_handles, _footer_text(results, extra))
     if note:
         strip.text(0.996, 0.03, note, ha="right", va="bottom", fontsize=8, color="0.2")
@@ -598,10 +810,16 @@ def fig3(results: ResultSet) -> Figure:
     _view_3d(main.add_subplot(gs[:, 0], projection="3d"), series, geo)
     _top_view(main.add_subplot(gs[0, 1]), series, geo)
     _profile_x(main.add_subplot(gs[1, 1]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
-                  _footer_text(results, "o: end point q(n)"))
-    fig.suptitle(r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
-                 "speed-first vs. secrecy-first")
+    _legend_strip(
+        strip,
+        [s.handle() for s in series],
+        _marker_handles(geo[4]) + _missed_handles(series),
+        _footer_text(results, "o: end point q(n)"),
+    )
+    fig.suptitle(
+        r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
+        "speed-first vs. secrecy-first"
+    )
     return fig
 
 
@@ -625,12 +843,19 @@ def fig4(results: ResultSet) -> Figure:
     labels, colours, styles = [], [], []
     for value, _ in groups:
         method, forecast = value[0], value[1]
-        label = method + (f" ({FORECAST_NAMES.get(forecast, forecast)})" if method == "offline_mpc" else "")
+        label = method + (
+            f" ({FORECAST_NAMES.get(forecast, forecast)})" if method == "offline_mpc" else ""
+        )
         labels.append(", ".join([label, *(key_label(keys[i], value[i]) for i in varying)]))
-        colours.append(FORECAST_COLOURS.get(forecast, METHOD_COLOURS["offline_mpc"])
-                       if method == "offline_mpc" else METHOD_COLOURS.get(method, "tab:gray"))
+        colours.append(
+            FORECAST_COLOURS.get(forecast, METHOD_COLOURS["offline_mpc"])
+            if method == "offline_mpc"
+            else METHOD_COLOURS.get(method, "tab:gray")
+        )
         styles.append(METHOD_STYLES.get(method, ("-", 2.0)))
-    if len(set(map(str, colours))) < len(colours):  # other swept keys: fall back to distinct colours
+    if len(set(map(str, colours))) < len(
+        colours
+    ):  # other swept keys: fall back to distinct colours
         colours = list(matplotlib.colormaps["tab10"].colors[: len(groups)])
     series = _series(results, groups, labels, colours, styles)
     for s in series:
@@ -644,24 +869,32 @@ def fig4(results: ResultSet) -> Figure:
     _profile_x(main.add_subplot(gs[1, 0]), drawn, geo)
     _distance_t(main.add_subplot(gs[1, 1]), drawn, geo)
     _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
-    _legend_strip(strip, [s.handle() for s in series], _marker_handles(geo[4]) + _missed_handles(series),
-                  _footer_text(results, "o: end point q(n)"))
+    _legend_strip(
+        strip,
+        [s.handle() for s in series],
+        _marker_handles(geo[4]) + _missed_handles(series),
+        _footer_text(results, "o: end point q(n)"),
+    )
     note = coincidence_note(series)
     if note:
         strip.text(0.996, 0.03, note, ha="right", va="bottom", fontsize=8.5, color="0.15")
     sc = geo[5]
-    dist = sc.disturbance.model + (f", std {sc.disturbance.std_m:g} m" if sc.disturbance.std_m else "")
+    dist = sc.disturbance.model + (
+        f", std {sc.disturbance.std_m:g} m" if sc.disturbance.std_m else ""
+    )
     if sc.disturbance.model == "wind":
         dist += ", wind [" + ", ".join(f"{w:g}" for w in sc.disturbance.wind_mps) + "] m/s"
     fig.suptitle(f"Fig. 4 — Trajectories under disturbance ({dist}): BCD, offline MPC, online MPC")
     return fig
 
 
-def coincident_pairs(series: Sequence[Series], tol_m: float = COINCIDENT_M) -> list[tuple[Series, Series, float]]:
+def coincident_pairs(
+    series: Sequence[Series], tol_m: float = COINCIDENT_M
+) -> list[tuple[Series, Series, float]]:
     """Pairs of series whose mean paths stay within ``tol_m`` of each other at every slot [m]."""
     pairs = []
     for i, a in enumerate(series):
-        for b in series[i + 1:]:
+        for b in series[i + 1 :]:
             qa, qb = a.stacked[1].mean(axis=0), b.stacked[1].mean(axis=0)
             n = max(len(qa), len(qb))
             qa = np.vstack([qa, np.repeat(qa[-1:], n - len(qa), axis=0)])
@@ -673,7 +906,7 @@ def coincident_pairs(series: Sequence[Series], tol_m: float = COINCIDENT_M) -> l
 
 
 def coincidence_note(series: Sequence[Series]) -> str:
-    """"Coincident paths: A and B (largest gap 0.0 m)", or "" when no two paths coincide."""
+    """ "Coincident paths: A and B (largest gap 0.0 m)", or "" when no two paths coincide."""
     pairs = coincident_pairs(series)
     if not pairs:
         return ""
@@ -695,8 +928,10 @@ def fig5(results: ResultSet) -> Figure:
     keys = [key, "method", *others]
     groups = group_cases(results.with_keys(keys, frame), keys)
     varying = [i for i in _varying(groups, keys) if i != 0]
-    labels = [", ".join([key_label(key, v[0]), *(key_label(keys[i], v[i]) for i in varying)])
-              for v, _ in groups]
+    labels = [
+        ", ".join([key_label(key, v[0]), *(key_label(keys[i], v[i]) for i in varying)])
+        for v, _ in groups
+    ]
     series = _series(results, groups, labels, _sequential(len(groups)))
     geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
     if groups and groups[0][0][0] == 0 and series:
@@ -712,8 +947,12 @@ def fig5(results: ResultSet) -> Figure:
     handles = [s.handle() for s in series]
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
-    _legend_strip(strip, handles, _marker_handles(geo[4]) + _missed_handles(series), _footer_text(
-        results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"))
+    _legend_strip(
+        strip,
+        handles,
+        _marker_handles(geo[4]) + _missed_handles(series),
+        _footer_text(results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"),
+    )
     fig.suptitle(r"Fig. 5 — Online MPC under increasing disturbance $\sigma_d$")
     return fig
 
@@ -734,7 +973,9 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
     r_levels = sorted({g[0][1] for g in groups}, reverse=True)
     an_colours = dict(zip(an_levels, _sequential(len(an_levels), "viridis")))
     varying = [i for i in _varying(groups, keys) if i >= 2]
-    fig, main, strip = _with_strip(13, 5.8, len(groups) + 1)  # legend below the panels, off the data
+    fig, main, strip = _with_strip(
+        13, 5.8, len(groups) + 1
+    )  # legend below the panels, off the data
     ax_tx, ax_fly = main.subplots(1, 2)
     handles = []
     n_seeds = 1
@@ -758,12 +999,26 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
                 n_seeds = max(n_seeds, len(at_x))
                 stats.append(band(at_x[column]))
             mean, lo, hi = (np.array(v) for v in zip(*stats))
-            ax.errorbar(np.asarray(xs, float) + offset, mean, yerr=[mean - lo, hi - mean], ls=ls,
-                        marker=marker, ms=7, color=colour, mec="k", mew=0.5, capsize=4, elinewidth=1.2)
-        label = f"AN floor {format_value(an)} W, " + r"$R_{\max}$" + f" = {format_value(r_max)} bps/Hz"
+            ax.errorbar(
+                np.asarray(xs, float) + offset,
+                mean,
+                yerr=[mean - lo, hi - mean],
+                ls=ls,
+                marker=marker,
+                ms=7,
+                color=colour,
+                mec="k",
+                mew=0.5,
+                capsize=4,
+                elinewidth=1.2,
+            )
+        label = (
+            f"AN floor {format_value(an)} W, " + r"$R_{\max}$" + f" = {format_value(r_max)} bps/Hz"
+        )
         label = ", ".join([label, *(key_label(keys[i], value[i]) for i in varying)])
-        handles.append(Line2D([], [], ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5,
-                              label=label))
+        handles.append(
+            Line2D([], [], ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5, label=label)
+        )
     for ax in (ax_tx, ax_fly):
         ax.set_xlabel(x_label)
         ticks = sorted(xs_all)
@@ -774,32 +1029,59 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
     ax_fly.set_ylabel("mean flight power $P(v)$ [W]")
     ax_fly.set_title("Flight power")
     if n_seeds > 1:
-        handles.append(Line2D([], [], ls="", marker="|", ms=12, mew=1.2, color="0.3",
-                              label=f"bars: min–max over {n_seeds} seeds"))
-    _legend_strip(strip, handles, [], _footer_text(
-        results, "markers: mean over seeds; curves offset slightly in x for legibility"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="",
+                marker="|",
+                ms=12,
+                mew=1.2,
+                color="0.3",
+                label=f"bars: min–max over {n_seeds} seeds",
+            )
+        )
+    _legend_strip(
+        strip,
+        handles,
+        [],
+        _footer_text(
+            results, "markers: mean over seeds; curves offset slightly in x for legibility"
+        ),
+    )
     fig.suptitle(title)
     return fig
 
 
 def fig6(results: ResultSet) -> Figure:
     """Mean transmit power (and flight power) against the prediction horizon N_p."""
-    return _power_figure(results, "mpc.horizon", r"prediction horizon $N_p$ [slots]",
-                         r"Fig. 6 — Mean power against the prediction horizon $N_p$, "
-                         r"per AN floor and $R_{\max}$")
+    return _power_figure(
+        results,
+        "mpc.horizon",
+        r"prediction horizon $N_p$ [slots]",
+        r"Fig. 6 — Mean power against the prediction horizon $N_p$, "
+        r"per AN floor and $R_{\max}$",
+    )
 
 
 def fig7(results: ResultSet) -> Figure:
     """Mean transmit power (and flight power) against the number of users K."""
-    return _power_figure(results, "users.count", "number of users K",
-                         r"Fig. 7 — Mean power against the number of users K, "
-                         r"per AN floor and $R_{\max}$")
+    return _power_figure(
+        results,
+        "users.count",
+        "number of users K",
+        r"Fig. 7 — Mean power against the number of users K, "
+        r"per AN floor and $R_{\max}$",
+    )
 
 
-# --------------------------------------------------------------------------- fig 8 (uncertain eavesdroppers)
+# --------------------------------------------------------------------------- fig 8 (uncertain
+# eavesdroppers)
 
-DESIGN_STYLES = {False: ("tab:red", "--", "s", "nominal design (protects the estimates)"),
-                 True: ("tab:blue", "-", "o", "robust design (protects every disc)")}
+DESIGN_STYLES = {
+    False: ("tab:red", "--", "s", "nominal design (protects the estimates)"),
+    True: ("tab:blue", "-", "o", "robust design (protects every disc)"),
+}
 
 
 def fig8(results: ResultSet) -> Figure:
@@ -812,8 +1094,11 @@ def fig8(results: ResultSet) -> Figure:
     frame = results.with_keys([x_key])
     fig = _new_figure(16, 5.6)
     ax_sec, ax_out, ax_tx = fig.subplots(1, 3)
-    panels = ((ax_sec, "mean_secrecy_worst_bps_hz"), (ax_out, "eve_outage_fraction"),
-              (ax_tx, "mean_transmit_power_w"))
+    panels = (
+        (ax_sec, "mean_secrecy_worst_bps_hz"),
+        (ax_out, "eve_outage_fraction"),
+        (ax_tx, "mean_transmit_power_w"),
+    )
     handles, n_seeds = [], 1
     for robust in (False, True):
         sel = frame[frame["robust_design"] == robust]
@@ -826,17 +1111,39 @@ def fig8(results: ResultSet) -> Figure:
             for x in xs:
                 at_x = sel[sel[x_key] == x].drop_duplicates("seed")
                 n_seeds = max(n_seeds, len(at_x))
-                stats.append(band(at_x[column] * (100.0 if column == "eve_outage_fraction" else 1.0)))
+                stats.append(
+                    band(at_x[column] * (100.0 if column == "eve_outage_fraction" else 1.0))
+                )
             mean, lo, hi = (np.array(v) for v in zip(*stats))
             ax.fill_between(xs, lo, hi, color=colour, alpha=0.18, lw=0)
             ax.plot(xs, mean, ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5, lw=2.4)
-        # what the eavesdropper at its true position (drawn per seed) leaves: the Monte Carlo over positions
-        mean, lo, hi = (np.array(v) for v in zip(*[band(sel[sel[x_key] == x].drop_duplicates("seed")
-                                                        ["mean_secrecy_true_bps_hz"]) for x in xs]))
+        # what the eavesdropper at its true position (drawn per seed) leaves: the Monte Carlo over
+        # positions
+        mean, lo, hi = (
+            np.array(v)
+            for v in zip(
+                *[
+                    band(sel[sel[x_key] == x].drop_duplicates("seed")["mean_secrecy_true_bps_hz"])
+                    for x in xs
+                ]
+            )
+        )
         ax_sec.fill_between(xs, lo, hi, color=colour, alpha=0.10, lw=0)
         ax_sec.plot(xs, mean, ls=":", color=colour, lw=1.6)
-        handles.append(Line2D([], [], ls=ls, marker=marker, ms=7, color=colour, mec="k", mew=0.5, lw=2.4,
-                              label=label))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls=ls,
+                marker=marker,
+                ms=7,
+                color=colour,
+                mec="k",
+                mew=0.5,
+                lw=2.4,
+                label=label,
+            )
+        )
     r_max = sorted({float(results.case_scenario(c).limits.r_max_bps_hz) for c in frame["case_id"]})
     for ax in (ax_sec, ax_out, ax_tx):
         ax.set_xlabel("eavesdropper error radius [m]")
@@ -844,18 +1151,31 @@ def fig8(results: ResultSet) -> Figure:
     ax_sec.set_ylabel("mean worst-case secrecy [bps/Hz]")
     ax_sec.set_title("Secrecy against the worst point of each disc")
     ax_out.set_ylabel("slots in outage [%]")
-    ax_out.set_title("Outage: an eavesdropper (true position or any disc\n"
-                     r"point) gets more than $R_{\max}$ (+2 %) of a beam")
+    ax_out.set_title(
+        "Outage: an eavesdropper (true position or any disc\n"
+        r"point) gets more than $R_{\max}$ (+2 %) of a beam"
+    )
     ax_out.set_ylim(-3.0, 103.0)
     ax_tx.set_ylabel("mean transmit power (beams + AN) [W]")
     ax_tx.set_title("What it costs: transmit power")
-    handles.append(Line2D([], [], ls=":", color="0.3", lw=1.6, label="left, dotted: secrecy at the true position"))
+    handles.append(
+        Line2D(
+            [], [], ls=":", color="0.3", lw=1.6, label="left, dotted: secrecy at the true position"
+        )
+    )
     if n_seeds > 1:
-        handles.append(Patch(color="0.6", alpha=0.35, label=f"band: min–max over {n_seeds} seeds "
-                                                            "(true positions drawn in the disc)"))
+        handles.append(
+            Patch(
+                color="0.6",
+                alpha=0.35,
+                label=f"band: min–max over {n_seeds} seeds (true positions drawn in the disc)",
+            )
+        )
     ax_out.legend(handles=handles, loc="center right")
-    fig.suptitle("Fig. 8 — Eavesdroppers known only to within a disc: nominal against robust design"
-                 + (rf" ($R_{{\max}}$ = {format_value(r_max[0])} bps/Hz)" if len(r_max) == 1 else ""))
+    fig.suptitle(
+        "Fig. 8 — Eavesdroppers known only to within a disc: nominal against robust design"
+        + (rf" ($R_{{\max}}$ = {format_value(r_max[0])} bps/Hz)" if len(r_max) == 1 else "")
+    )
     _footer(fig, results, "worst case over a 129-point grid of each disc; markers: mean over seeds")
     return fig
 
@@ -899,9 +1219,16 @@ def fig9(results: ResultSet) -> Figure:
     colours = dict(zip(w_values, _sequential(len(w_values), "viridis")))
     fig = _new_figure(15, 5.6)
     axes = fig.subplots(1, 3)
-    panels = (("n_slots", "flight_kj"), ("n_slots", "mission_secrecy"), ("flight_kj", "mission_secrecy"))
-    labels = {"n_slots": "slots flown (to arrival)", "flight_kj": r"flight energy $\sum P(v)\,t_c$ [kJ]",
-              "mission_secrecy": r"mission secrecy $\sum_i \sum_k R_{sec,k}\,t_c$ [bit/Hz]"}
+    panels = (
+        ("n_slots", "flight_kj"),
+        ("n_slots", "mission_secrecy"),
+        ("flight_kj", "mission_secrecy"),
+    )
+    labels = {
+        "n_slots": "slots flown (to arrival)",
+        "flight_kj": r"flight energy $\sum P(v)\,t_c$ [kJ]",
+        "mission_secrecy": r"mission secrecy $\sum_i \sum_k R_{sec,k}\,t_c$ [bit/Hz]",
+    }
     handles, missed = [], 0
     for n, other in enumerate(o_values):
         rows = frame[[plain(v) == other for v in frame[okey]]]
@@ -910,8 +1237,15 @@ def fig9(results: ResultSet) -> Figure:
             at = rows[[plain(v) == w for v in rows[wkey]]]
             if at.empty:
                 continue
-            points.append((w, at["n_slots"].mean(), at["flight_kj"].mean(), at["mission_secrecy"].mean(),
-                           bool(at["reached_goal"].all())))
+            points.append(
+                (
+                    w,
+                    at["n_slots"].mean(),
+                    at["flight_kj"].mean(),
+                    at["mission_secrecy"].mean(),
+                    bool(at["reached_goal"].all()),
+                )
+            )
         if not points:
             continue
         marker, ls = TRADE_MARKERS[n % len(TRADE_MARKERS)], TRADE_STYLES[n % len(TRADE_STYLES)]
@@ -921,30 +1255,61 @@ def fig9(results: ResultSet) -> Figure:
             ys = [p[cols[yk]] for p in points]
             ax.plot(xs, ys, ls=ls, color="0.45", lw=1.3, zorder=2)
             for p, x, y in zip(points, xs, ys):
-                ax.plot(x, y, ls="", marker=marker, ms=9, color=colours[p[0]], mec="k", mew=0.6, zorder=4)
+                ax.plot(
+                    x,
+                    y,
+                    ls="",
+                    marker=marker,
+                    ms=9,
+                    color=colours[p[0]],
+                    mec="k",
+                    mew=0.6,
+                    zorder=4,
+                )
                 if not p[4]:
                     ax.plot(x, y, ls="", zorder=5, **{**MISSED, "ms": 7})
             if n == 0:
                 for p, x, y in zip(points, xs, ys):
-                    ax.annotate(format_value(p[0]), (x, y), xytext=(5, 5), textcoords="offset points",
-                                fontsize=7.5, color="0.3")
+                    ax.annotate(
+                        format_value(p[0]),
+                        (x, y),
+                        xytext=(5, 5),
+                        textcoords="offset points",
+                        fontsize=7.5,
+                        color="0.3",
+                    )
         missed += sum(not p[4] for p in points)
-        handles.append(Line2D([], [], ls=ls, marker=marker, ms=8, color="0.45", mfc="white", mec="k",
-                              label=key_label(okey, other)))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls=ls,
+                marker=marker,
+                ms=8,
+                color="0.45",
+                mfc="white",
+                mec="k",
+                label=key_label(okey, other),
+            )
+        )
     for ax, (xk, yk) in zip(axes, panels):
         ax.set_xlabel(labels[xk])
         ax.set_ylabel(labels[yk])
     axes[0].set_title("Speed against flight energy")
     axes[1].set_title("Speed against mission secrecy")
     axes[2].set_title("Flight energy against mission secrecy")
-    handles += [Line2D([], [], ls="", marker="o", ms=8, color=colours[w], mec="k",
-                       label=key_label(wkey, w)) for w in w_values]
+    handles += [
+        Line2D([], [], ls="", marker="o", ms=8, color=colours[w], mec="k", label=key_label(wkey, w))
+        for w in w_values
+    ]
     if missed:
         handles.append(Line2D([], [], ls="", **{**MISSED, "ms": 7}, label="did not arrive"))
     axes[2].legend(handles=handles, loc="best", fontsize=8)
-    fig.suptitle(r"Fig. 9 — What the weights buy: flight-power weight $\varpi_2$"
-                 + (f" and {KEY_NAMES.get(okey, (okey,))[0]}" if others else "")
-                 + ": speed, flight energy, mission secrecy")
+    fig.suptitle(
+        r"Fig. 9 — What the weights buy: flight-power weight $\varpi_2$"
+        + (f" and {KEY_NAMES.get(okey, (okey,))[0]}" if others else "")
+        + ": speed, flight energy, mission secrecy"
+    )
     _footer(fig, results, r"numbers beside the points: $\varpi_2$; each point the mean over seeds")
     return fig
 
@@ -952,7 +1317,13 @@ def fig9(results: ResultSet) -> Figure:
 # --------------------------------------------------------------------------- dispatch
 
 DRAW: dict[str, Callable[[ResultSet], Figure]] = {
-    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7, "fig8": fig8,
+    "fig2": fig2,
+    "fig3": fig3,
+    "fig4": fig4,
+    "fig5": fig5,
+    "fig6": fig6,
+    "fig7": fig7,
+    "fig8": fig8,
     "fig9": fig9,
 }
 
@@ -972,5 +1343,19 @@ def save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-__all__ = ["DRAW", "STYLE", "draw", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "save",
-           "style", "trade_offs"]
+__all__ = [
+    "DRAW",
+    "STYLE",
+    "draw",
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "fig6",
+    "fig7",
+    "fig8",
+    "fig9",
+    "save",
+    "style",
+    "trade_offs",
+]

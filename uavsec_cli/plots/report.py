@@ -33,25 +33,29 @@ from .data import ResultSet, band, group_cases, plain, sort_key
 from .figures import (
     KEY_NAMES,
     LEGEND_ROW_IN,
+    _distance_t,
     _footer_text,
     _geometry,
     _legend_strip,
     _marker_handles,
     _new_figure,
+    _profile_t,
     _series,
     _top_view,
     _view_3d,
     _with_strip,
-    _distance_t,
-    _profile_t,
     format_value,
     key_label,
     style,
 )
 
-MAX_SERIES = 9  # more than this many curves per panel are not readable; the rest are listed as left out
+MAX_SERIES = (
+    9  # more than this many curves per panel are not readable; the rest are listed as left out
+)
 NOT_ARRIVED_COLOUR = "crimson"  # rings on the sweep panels
-NOT_ARRIVED_MARKER = "s"  # a black square ends a path that did not arrive (the eavesdropper is a red x)
+NOT_ARRIVED_MARKER = (
+    "s"  # a black square ends a path that did not arrive (the eavesdropper is a red x)
+)
 # tab10 without its red, which marks the eavesdropper on the maps.
 SERIES_COLOURS = tuple(c for i, c in enumerate(matplotlib.colormaps["tab10"].colors) if i != 3)
 
@@ -96,7 +100,9 @@ def groups(results: ResultSet) -> tuple[list[Group], int]:
     out = []
     for n, (value, rows) in enumerate(grouped):
         label = ", ".join(key_label(keys[i], value[i]) for i in varying) or str(value[0])
-        out.append(Group(label, SERIES_COLOURS[n % len(SERIES_COLOURS)], list(rows["case_id"]), value))
+        out.append(
+            Group(label, SERIES_COLOURS[n % len(SERIES_COLOURS)], list(rows["case_id"]), value)
+        )
     return out, left_out
 
 
@@ -136,8 +142,19 @@ def _mark_not_arrived(ax_top, ax_3d, series, arrived: dict[str, bool]) -> bool:
                 continue
             any_missed = True
             end = tr.end
-            ax_top.plot(end[0], end[1], NOT_ARRIVED_MARKER, ms=9, color="k", mec="white", mew=0.8, zorder=9)
-            ax_3d.plot([end[0]], [end[1]], [end[2]], NOT_ARRIVED_MARKER, ms=8, color="k", mec="white", mew=0.8)
+            ax_top.plot(
+                end[0], end[1], NOT_ARRIVED_MARKER, ms=9, color="k", mec="white", mew=0.8, zorder=9
+            )
+            ax_3d.plot(
+                [end[0]],
+                [end[1]],
+                [end[2]],
+                NOT_ARRIVED_MARKER,
+                ms=8,
+                color="k",
+                mec="white",
+                mew=0.8,
+            )
     return any_missed
 
 
@@ -162,11 +179,29 @@ def trajectories(results: ResultSet) -> Figure:
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
     if _mark_not_arrived(ax_top, ax_3d, series, arrived):
-        handles.append(Line2D([], [], ls="", marker=NOT_ARRIVED_MARKER, ms=9, color="k", mec="white",
-                              label="end of a flight that did not arrive"))
-    _legend_strip(strip, handles, _marker_handles(geo[4]),
-                  _footer(results, left_out, "thin lines: single seeds; o: end point q(n); "
-                                             "where paths coincide the wider lies below"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="",
+                marker=NOT_ARRIVED_MARKER,
+                ms=9,
+                color="k",
+                mec="white",
+                label="end of a flight that did not arrive",
+            )
+        )
+    _legend_strip(
+        strip,
+        handles,
+        _marker_handles(geo[4]),
+        _footer(
+            results,
+            left_out,
+            "thin lines: single seeds; o: end point q(n); "
+            "where paths coincide the wider lies below",
+        ),
+    )
     fig.suptitle(f"{results.name}: trajectories")
     return fig
 
@@ -193,8 +228,12 @@ def _draw_band(ax, t, y, colour, ls="-", lw=1.8, label=None):
     with np.errstate(all="ignore"), _quiet_nan():
         mean = np.nanmean(y, axis=0)
         if y.shape[0] > 1:
-            ax.fill_between(t, np.nanmin(y, axis=0), np.nanmax(y, axis=0), color=colour, alpha=0.16, lw=0)
-    ax.plot(t, mean, color=colour, ls=ls, lw=lw, label=label, marker="." if len(t) <= 60 else None, ms=4)
+            ax.fill_between(
+                t, np.nanmin(y, axis=0), np.nanmax(y, axis=0), color=colour, alpha=0.16, lw=0
+            )
+    ax.plot(
+        t, mean, color=colour, ls=ls, lw=lw, label=label, marker="." if len(t) <= 60 else None, ms=4
+    )
 
 
 class _quiet_nan:
@@ -228,6 +267,7 @@ def time_series(results: ResultSet) -> Figure:
                 rows = rows.groupby("slot", as_index=False)[name].agg(how)
             rows = rows.sort_values("slot")
             return rows["slot"].to_numpy() * results.slot_s(cid), rows[name].to_numpy(float)
+
         return values
 
     def transmit(cid):
@@ -236,12 +276,23 @@ def time_series(results: ResultSet) -> Figure:
 
     for g, lw in zip(gs_, widths(len(gs_))):
         c = g.colour
-        _draw_band(ax_sec, *_per_seed(results, g.case_ids, column(slots, "secrecy_sum_bps_hz")), c, lw=lw)
-        _draw_band(ax_rate, *_per_seed(results, g.case_ids, column(users, "rate_bps_hz", "min")), c, lw=lw)
-        _draw_band(ax_rate, *_per_seed(results, g.case_ids, column(users, "eve_rate_bps_hz", "max")), c,
-                   ls="--", lw=0.7 * lw)
+        _draw_band(
+            ax_sec, *_per_seed(results, g.case_ids, column(slots, "secrecy_sum_bps_hz")), c, lw=lw
+        )
+        _draw_band(
+            ax_rate, *_per_seed(results, g.case_ids, column(users, "rate_bps_hz", "min")), c, lw=lw
+        )
+        _draw_band(
+            ax_rate,
+            *_per_seed(results, g.case_ids, column(users, "eve_rate_bps_hz", "max")),
+            c,
+            ls="--",
+            lw=0.7 * lw,
+        )
         _draw_band(ax_tx, *_per_seed(results, g.case_ids, transmit), c, lw=lw)
-        _draw_band(ax_tx, *_per_seed(results, g.case_ids, column(slots, "p_an_w")), c, ls=":", lw=0.7 * lw)
+        _draw_band(
+            ax_tx, *_per_seed(results, g.case_ids, column(slots, "p_an_w")), c, ls=":", lw=0.7 * lw
+        )
         _draw_band(ax_fly, *_per_seed(results, g.case_ids, column(slots, "p_fly_w")), c, lw=lw)
     sc = results.scenario
     # A limit is drawn when every case has the same value of it (swept or not).
@@ -252,16 +303,40 @@ def time_series(results: ResultSet) -> Figure:
     p_tx_max = fixed.get("limits.p_tx_max_w", sc.limits.p_tx_max_w)
     if "limits.r_min_bps_hz" not in swept:
         ax_rate.axhline(r_min, color="0.3", lw=1.0, ls="-.")
-        ax_rate.text(0.995, r_min, r"$R_{\min}$", transform=ax_rate.get_yaxis_transform(), ha="right",
-                     va="bottom", fontsize=8, color="0.3")
+        ax_rate.text(
+            0.995,
+            r_min,
+            r"$R_{\min}$",
+            transform=ax_rate.get_yaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="0.3",
+        )
     if "limits.r_max_bps_hz" not in swept:
         ax_rate.axhline(r_max, color="0.3", lw=1.0, ls=(0, (1, 1)))
-        ax_rate.text(0.005, r_max, r"$R_{\max}$", transform=ax_rate.get_yaxis_transform(), ha="left",
-                     va="bottom", fontsize=8, color="0.3")
+        ax_rate.text(
+            0.005,
+            r_max,
+            r"$R_{\max}$",
+            transform=ax_rate.get_yaxis_transform(),
+            ha="left",
+            va="bottom",
+            fontsize=8,
+            color="0.3",
+        )
     if "limits.p_tx_max_w" not in swept:
         ax_tx.axhline(p_tx_max, color="0.3", lw=1.0, ls="-.")
-        ax_tx.text(0.995, p_tx_max, "transmit budget", transform=ax_tx.get_yaxis_transform(),
-                   ha="right", va="bottom", fontsize=8, color="0.3")
+        ax_tx.text(
+            0.995,
+            p_tx_max,
+            "transmit budget",
+            transform=ax_tx.get_yaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="0.3",
+        )
     ax_sec.set_title("Sum secrecy rate per slot")
     ax_sec.set_ylabel(r"$\sum_k [R_k - C_{e,k}]^+$ [bps/Hz]")
     ax_rate.set_title("Rates: weakest user (solid), eavesdropper's best (dashed)")
@@ -274,12 +349,22 @@ def time_series(results: ResultSet) -> Figure:
         ax.set_xlabel("time t [s]")
     for ax in axes.ravel():
         ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
-    handles = [Line2D([], [], color=g.colour, lw=min(lw, 3.0), label=g.label + _arrival_note(g, arrived))
-               for g, lw in zip(gs_, widths(len(gs_)))]
+    handles = [
+        Line2D([], [], color=g.colour, lw=min(lw, 3.0), label=g.label + _arrival_note(g, arrived))
+        for g, lw in zip(gs_, widths(len(gs_)))
+    ]
     if any(len(g.case_ids) > 1 for g in gs_):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds (line: mean)"))
-    _legend_strip(strip, handles, [], _footer(results, left_out, "a curve ends where its flight ended; "
-                                                            "where curves coincide the wider lies below"))
+    _legend_strip(
+        strip,
+        handles,
+        [],
+        _footer(
+            results,
+            left_out,
+            "a curve ends where its flight ended; where curves coincide the wider lies below",
+        ),
+    )
     fig.suptitle(f"{results.name}: secrecy, rates and power per slot")
     return fig
 
@@ -334,10 +419,14 @@ def sweep(results: ResultSet) -> Figure:
                 bad = np.array(missed)
                 if bad.any():
                     any_missed = True
-                    ax.plot(px[bad], mean[bad], "o", ms=11, mfc="none", mec=NOT_ARRIVED_COLOUR, mew=1.8)
+                    ax.plot(
+                        px[bad], mean[bad], "o", ms=11, mfc="none", mec=NOT_ARRIVED_COLOUR, mew=1.8
+                    )
             handles.append(Line2D([], [], color=colour, marker="o", ms=5, lw=1.6, label=label))
         if len(curves) > MAX_SERIES:
-            handles.append(Line2D([], [], ls="", label=f"({len(curves) - MAX_SERIES} more not drawn)"))
+            handles.append(
+                Line2D([], [], ls="", label=f"({len(curves) - MAX_SERIES} more not drawn)")
+            )
         name, unit = KEY_NAMES.get(x_key, (x_key, ""))
         bottom = axes[-1, col]
         bottom.set_xlabel(f"{name} [{unit}]" if unit else name)
@@ -346,7 +435,14 @@ def sweep(results: ResultSet) -> Figure:
         elif all(float(v).is_integer() for v in xs_all) and len(xs_all) <= 12:
             bottom.set_xticks([float(v) for v in xs_all])
         axes[0, col].set_title(f"against {x_key}")
-        legends[col].legend(handles=handles, loc="upper center", ncols=1, frameon=False, title=f"curves of the {x_key} column", title_fontsize=8.5)
+        legends[col].legend(
+            handles=handles,
+            loc="upper center",
+            ncols=1,
+            frameon=False,
+            title=f"curves of the {x_key} column",
+            title_fontsize=8.5,
+        )
     for row, (metric, label) in enumerate(metrics):
         axes[row, 0].set_ylabel(label, fontsize=9)
         if metric == "arrived":
@@ -357,8 +453,15 @@ def sweep(results: ResultSet) -> Figure:
         notes.append("line: mean over seeds; band: min–max")
     if any_missed:
         notes.append("red ring: some flights at this point did not arrive")
-    strip.text(0.004, 0.02, _footer_text(results, " · ".join(notes)), ha="left", va="bottom",
-               fontsize=7.5, color="0.45")
+    strip.text(
+        0.004,
+        0.02,
+        _footer_text(results, " · ".join(notes)),
+        ha="left",
+        va="bottom",
+        fontsize=7.5,
+        color="0.45",
+    )
     fig.suptitle(f"{results.name}: case metrics against the swept keys")
     return fig
 
@@ -393,4 +496,12 @@ def draw_report(results: ResultSet) -> dict[str, Figure]:
     return figs
 
 
-__all__ = ["METRICS", "REPORT_FIGURES", "draw_report", "groups", "sweep", "time_series", "trajectories"]
+__all__ = [
+    "METRICS",
+    "REPORT_FIGURES",
+    "draw_report",
+    "groups",
+    "sweep",
+    "time_series",
+    "trajectories",
+]

@@ -32,12 +32,8 @@ from ..errors import ScenarioError
 from .schema import (
     BCD,
     DEFAULT_USERS,
-    DISTANCE_FORMS,
-    DISTURBANCE_MODELS,
-    FORECASTS,
     METHODS,
     MPC,
-    SOLVER_METHODS,
     UAV,
     Case,
     Channel,
@@ -53,7 +49,16 @@ from .schema import (
     eavesdropper_regions,
 )
 
-FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9")  # the paper's Figs. 2-7, then ours
+FIGURES = (
+    "fig2",
+    "fig3",
+    "fig4",
+    "fig5",
+    "fig6",
+    "fig7",
+    "fig8",
+    "fig9",
+)  # the paper's Figs. 2-7, then ours
 
 # The tables of plain values, by TOML name.
 _TABLES: dict[str, type] = {
@@ -77,7 +82,9 @@ _FIELD_TYPES: dict[str, object] = {
     for name, hint in typing.get_type_hints(cls).items()
 }
 USERS_COUNT = "users.count"  # the special sweep key: the first K users
-EVE_RADIUS = "eavesdroppers.error_radius_m"  # the special sweep key: every eavesdropper's error radius
+EVE_RADIUS = (
+    "eavesdroppers.error_radius_m"  # the special sweep key: every eavesdropper's error radius
+)
 SWEEPABLE = (*_FIELD_TYPES, USERS_COUNT, EVE_RADIUS)
 # Bookkeeping, not physics: neither swept nor part of a case id.
 _BOOKKEEPING_KEYS = ("name", "figure", "methods", "seeds", "sweep")
@@ -89,17 +96,22 @@ DB_LIMIT = 3000.0
 MAGNITUDE_LIMIT = 1e150
 # Each key's rule, read from its field's metadata (schema.key).
 _META: dict[str, Mapping[str, object]] = {
-    f"{table}.{f.name}": f.metadata for table, cls in _TABLES.items() for f in dataclasses.fields(cls)
+    f"{table}.{f.name}": f.metadata
+    for table, cls in _TABLES.items()
+    for f in dataclasses.fields(cls)
 }
 _BOUNDS: dict[str, tuple[str, float]] = {
     k: (">", m["gt"]) if m["gt"] is not None else (">=", m["ge"])
-    for k, m in _META.items() if m["gt"] is not None or m["ge"] is not None
+    for k, m in _META.items()
+    if m["gt"] is not None or m["ge"] is not None
 }
 _DB_KEYS = tuple(k for k, m in _META.items() if m["decibel"])
 _MAGNITUDE_KEYS = tuple(k for k, m in _META.items() if m["magnitude"])
 _CHOICES: dict[str, tuple[str, ...]] = {k: m["choices"] for k, m in _META.items() if m["choices"]}
 # The keys of one [[eavesdroppers]] table and their rules.
-_REGION_META: dict[str, Mapping[str, object]] = {f.name: f.metadata for f in dataclasses.fields(EavesdropperRegion)}
+_REGION_META: dict[str, Mapping[str, object]] = {
+    f.name: f.metadata for f in dataclasses.fields(EavesdropperRegion)
+}
 # A true position counts as inside its disc up to this much round-off [m].
 DISC_TOLERANCE_M = 1e-9
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
@@ -142,8 +154,10 @@ def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Sc
     with _in_file(source):
         _reject_unknown(data, _SCENARIO_KEYS, "")
         if "eavesdropper" in data and "eavesdroppers" in data:
-            raise _error("eavesdroppers", "give either one [eavesdropper] table or [[eavesdroppers]] "
-                                          "tables, not both")
+            raise _error(
+                "eavesdroppers",
+                "give either one [eavesdropper] table or [[eavesdroppers]] tables, not both",
+            )
         base = Scenario(
             name=_parse_name(data.get("name", Scenario.name)),
             figure=_parse_figure(data.get("figure")),
@@ -294,7 +308,9 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, object]:
         value = getattr(scenario, f.name)
         if (f.name == "figure" and value is None) or (f.name == "eavesdroppers" and not value):
             continue
-        if f.name == "eavesdropper" and scenario.eavesdroppers:  # replaced by them: one or the other
+        if (
+            f.name == "eavesdropper" and scenario.eavesdroppers
+        ):  # replaced by them: one or the other
             continue
         data[f.name] = {k: _plain(v) for k, v in value} if f.name == "sweep" else _plain(value)
     for table in data.get("eavesdroppers", []):  # no true position given: TOML has no null
@@ -384,8 +400,11 @@ def _parse_value(key: str, raw: object, where: str | None = None) -> object:
     if key in _MAGNITUDE_KEYS:
         _check_magnitude(where, value)
     if key in _DB_KEYS and not -DB_LIMIT <= value <= DB_LIMIT:
-        raise _error(where, f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
-                            f"a finite, nonzero number), got {_show(value)}")
+        raise _error(
+            where,
+            f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
+            f"a finite, nonzero number), got {_show(value)}",
+        )
     if key in _CHOICES and value not in _CHOICES[key]:
         raise _error(where, f"must be one of {_choices(_CHOICES[key])}, got {_show(value)}")
     if key == "uav.array_axis":
@@ -439,8 +458,11 @@ def _check_magnitude(where: str, value: float | tuple[float, ...]) -> None:
     for i, x in enumerate(value if isinstance(value, tuple) else (value,)):
         if abs(x) > MAGNITUDE_LIMIT:
             at = f"{where}[{i}]" if isinstance(value, tuple) else where
-            raise _error(at, f"must be at most {MAGNITUDE_LIMIT:g} in magnitude (its square must be "
-                             f"a finite number), got {_show(x)}")
+            raise _error(
+                at,
+                f"must be at most {MAGNITUDE_LIMIT:g} in magnitude (its square must be "
+                f"a finite number), got {_show(x)}",
+            )
 
 
 def _check_bound(where: str, value: float, op: str, bound: float) -> None:
@@ -483,7 +505,9 @@ def _parse_methods(raw: object) -> tuple[str, ...]:
     _check_nonempty_list(raw, "methods", "method names")
     for i, method in enumerate(raw):
         if method not in METHODS:
-            raise _error(f"methods[{i}]", f"must be one of {_choices(METHODS)}, got {_show(method)}")
+            raise _error(
+                f"methods[{i}]", f"must be one of {_choices(METHODS)}, got {_show(method)}"
+            )
     return _no_repeats(raw, "methods")
 
 
@@ -525,7 +549,9 @@ def _parse_users(raw: object) -> tuple[User, ...]:
         prefix = f"users[{i}]."
         _reject_unknown(table, ("position_m",), prefix)
         if "position_m" not in table:
-            raise _error(prefix + "position_m", "missing: every user needs a ground position [x, y]")
+            raise _error(
+                prefix + "position_m", "missing: every user needs a ground position [x, y]"
+            )
         position = _as_vector(table["position_m"], 2, prefix + "position_m")
         _check_magnitude(prefix + "position_m", position)
         users.append(User(position))
@@ -546,12 +572,18 @@ def _parse_eavesdroppers(raw: object) -> tuple[EavesdropperRegion, ...]:
         prefix = f"eavesdroppers[{i}]."
         _reject_unknown(table, tuple(_REGION_META), prefix)
         if "position_m" not in table:
-            raise _error(prefix + "position_m", "missing: every eavesdropper needs an estimated ground "
-                                                "position [x, y]")
+            raise _error(
+                prefix + "position_m",
+                "missing: every eavesdropper needs an estimated ground position [x, y]",
+            )
         values = {}
         for name, value in table.items():
             where = prefix + name
-            value = float(_as_float(value, where)) if name == "error_radius_m" else _as_vector(value, 2, where)
+            value = (
+                float(_as_float(value, where))
+                if name == "error_radius_m"
+                else _as_vector(value, 2, where)
+            )
             meta = _REGION_META[name]
             if meta["ge"] is not None:
                 _check_bound(where, value, ">=", meta["ge"])
@@ -570,15 +602,23 @@ def _require_placed(data: Mapping[str, object]) -> None:
     can be computed.
     """
     if data.get("users") is None:
-        raise _error("users", "missing: a scenario needs at least one [[users]] table "
-                              "with position_m = [x, y] (the ground users served)")
+        raise _error(
+            "users",
+            "missing: a scenario needs at least one [[users]] table "
+            "with position_m = [x, y] (the ground users served)",
+        )
     table = data.get("eavesdropper")
     if table is None and data.get("eavesdroppers") is None:
-        raise _error("eavesdropper", "missing: a scenario needs an [eavesdropper] table (or "
-                                     "[[eavesdroppers]] tables) with position_m = [x, y]; without one "
-                                     "no secrecy rate can be computed")
+        raise _error(
+            "eavesdropper",
+            "missing: a scenario needs an [eavesdropper] table (or "
+            "[[eavesdroppers]] tables) with position_m = [x, y]; without one "
+            "no secrecy rate can be computed",
+        )
     if isinstance(table, dict) and "position_m" not in table:
-        raise _error("eavesdropper.position_m", "missing: the eavesdropper needs a ground position [x, y]")
+        raise _error(
+            "eavesdropper.position_m", "missing: the eavesdropper needs a ground position [x, y]"
+        )
 
 
 def _parse_sweep(raw: object, base: Scenario) -> tuple[tuple[str, tuple], ...]:
@@ -590,7 +630,9 @@ def _parse_sweep(raw: object, base: Scenario) -> tuple[tuple[str, tuple], ...]:
         where = f"sweep.{key}"
         _check_sweep_key(key, where)
         if not isinstance(values, list) or not values:
-            raise _error(where, f"must be a non-empty list of values, got {_show(values, kind=True)}")
+            raise _error(
+                where, f"must be a non-empty list of values, got {_show(values, kind=True)}"
+            )
         parsed = [_parse_sweep_value(key, v, where, base) for v in values]
         sweep.append((key, _no_repeats(parsed, where)))
     return tuple(sweep)
@@ -608,7 +650,9 @@ def _flatten(table: Mapping[str, object], prefix: str = "") -> Iterator[tuple[st
 def _check_sweep_key(key: str, where: str) -> None:
     head = key.split(".")[0]
     if head in ("methods", "seeds"):
-        raise _error(where, f"cannot be swept: list them in `{head}`, each one is already its own case")
+        raise _error(
+            where, f"cannot be swept: list them in `{head}`, each one is already its own case"
+        )
     if head in _BOOKKEEPING_KEYS:
         raise _error(where, f'cannot be swept (sweep "table.key" values or "{USERS_COUNT}")')
     if key not in SWEEPABLE:
@@ -627,7 +671,9 @@ def _parse_sweep_value(key: str, raw: object, where: str, base: Scenario) -> obj
         return _parse_value(key, raw, where)
     count = _as_int(raw, where)
     if not 1 <= count <= len(base.users):
-        raise _error(where, f"must be between 1 and {len(base.users)} (the number of users), got {count}")
+        raise _error(
+            where, f"must be between 1 and {len(base.users)} (the number of users), got {count}"
+        )
     return count
 
 
@@ -636,10 +682,14 @@ def _set_key(scenario: Scenario, key: str, value: object) -> Scenario:
     if key == USERS_COUNT:
         return dataclasses.replace(scenario, users=scenario.users[:value])
     if key == EVE_RADIUS:
-        regions = tuple(dataclasses.replace(r, error_radius_m=value) for r in eavesdropper_regions(scenario))
+        regions = tuple(
+            dataclasses.replace(r, error_radius_m=value) for r in eavesdropper_regions(scenario)
+        )
         return dataclasses.replace(scenario, eavesdroppers=regions)
     table, name = key.split(".")
-    return dataclasses.replace(scenario, **{table: dataclasses.replace(getattr(scenario, table), **{name: value})})
+    return dataclasses.replace(
+        scenario, **{table: dataclasses.replace(getattr(scenario, table), **{name: value})}
+    )
 
 
 def _check_point(scenario: Scenario, point: tuple[tuple[str, object], ...]) -> None:
@@ -679,11 +729,15 @@ def _check_true_positions(s: Scenario) -> None:
     for i, r in enumerate(s.eavesdroppers):
         if r.true_position_m is None:
             continue
-        off = math.hypot(r.true_position_m[0] - r.position_m[0], r.true_position_m[1] - r.position_m[1])
+        off = math.hypot(
+            r.true_position_m[0] - r.position_m[0], r.true_position_m[1] - r.position_m[1]
+        )
         if off > r.error_radius_m + DISC_TOLERANCE_M:
-            raise _error(f"eavesdroppers[{i}].true_position_m",
-                         f"lies {off:.6g} m from position_m, outside its error disc "
-                         f"(error_radius_m = {r.error_radius_m!r})")
+            raise _error(
+                f"eavesdroppers[{i}].true_position_m",
+                f"lies {off:.6g} m from position_m, outside its error disc "
+                f"(error_radius_m = {r.error_radius_m!r})",
+            )
 
 
 def _check_propulsion(uav: UAV) -> None:
@@ -700,9 +754,12 @@ def _check_propulsion(uav: UAV) -> None:
         hover = W * math.sqrt(W) / math.sqrt(2.0 * rho * S)
         if all(math.isfinite(x) and x >= sys.float_info.min for x in (vh4, c1, hover)):
             return
-    raise _error("uav.weight_n", f"with uav.air_density = {rho!r} and uav.rotor_area_m2 = {S!r}, "
-                                 f"{W!r} N gives a hover speed or hover power that is not a finite, "
-                                 "nonzero number")
+    raise _error(
+        "uav.weight_n",
+        f"with uav.air_density = {rho!r} and uav.rotor_area_m2 = {S!r}, "
+        f"{W!r} N gives a hover speed or hover power that is not a finite, "
+        "nonzero number",
+    )
 
 
 # --------------------------------------------------------------------------
@@ -770,7 +827,15 @@ def _toml_value(value: object) -> str:
     raise TypeError(f"cannot write {type(value).__name__} as a TOML value")
 
 
-_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
 
 
 def _toml_string(text: str) -> str:

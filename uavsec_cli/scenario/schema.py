@@ -64,8 +64,15 @@ def key(
         A coordinate (or what moves one): its components must be small
         enough that their squares are finite.
     """
-    meta = {"unit": unit, "doc": doc, "ge": ge, "gt": gt, "choices": choices,
-            "decibel": decibel, "magnitude": magnitude}
+    meta = {
+        "unit": unit,
+        "doc": doc,
+        "ge": ge,
+        "gt": gt,
+        "choices": choices,
+        "decibel": decibel,
+        "magnitude": magnitude,
+    }
     return field(default=default, metadata=meta)
 
 
@@ -73,23 +80,46 @@ def key(
 class UAV:
     """The aircraft and its antenna array (eq. 1-11)."""
 
-    start_m: Vec3 = key((0.0, 0.0, 700.0), unit="m", magnitude=True,
-                        doc="start point q_A (x, y, z); z must lie in the altitude band")
-    goal_m: Vec3 = key((3000.0, 0.0, 700.0), unit="m", magnitude=True,
-                       doc="goal point q_B (x, y, z); z must lie in the altitude band")
+    start_m: Vec3 = key(
+        (0.0, 0.0, 700.0),
+        unit="m",
+        magnitude=True,
+        doc="start point q_A (x, y, z); z must lie in the altitude band",
+    )
+    goal_m: Vec3 = key(
+        (3000.0, 0.0, 700.0),
+        unit="m",
+        magnitude=True,
+        doc="goal point q_B (x, y, z); z must lie in the altitude band",
+    )
     antennas: int = key(4, ge=1, doc="N, elements of the uniform linear array")
-    spacing_wavelengths: float = key(0.5, unit="wavelengths", gt=0, doc="element spacing of the array")
-    array_axis: Vec3 = key((1.0, 0.0, 0.0), doc="direction of the array axis (normalised to unit length)")
-    initial_velocity_mps: Vec3 = key((0.0, 0.0, 0.0), unit="m/s", magnitude=True,
-                                     doc="v(-1), the velocity before the first slot (acceleration limit)")
-    weight_n: float = key(39.2, unit="N", gt=0,
-                          doc="W, the aircraft's weight (Table I prints 39.2 kg; read as newtons)")
+    spacing_wavelengths: float = key(
+        0.5, unit="wavelengths", gt=0, doc="element spacing of the array"
+    )
+    array_axis: Vec3 = key(
+        (1.0, 0.0, 0.0), doc="direction of the array axis (normalised to unit length)"
+    )
+    initial_velocity_mps: Vec3 = key(
+        (0.0, 0.0, 0.0),
+        unit="m/s",
+        magnitude=True,
+        doc="v(-1), the velocity before the first slot (acceleration limit)",
+    )
+    weight_n: float = key(
+        39.2,
+        unit="N",
+        gt=0,
+        doc="W, the aircraft's weight (Table I prints 39.2 kg; read as newtons)",
+    )
     air_density: float = key(1.225, unit="kg/m^3", gt=0, doc="rho, air density (Table I)")
     rotor_area_m2: float = key(1.0, unit="m^2", gt=0, doc="S, rotor disc area (Table I)")
     profile_drag: float = key(0.08, ge=0, doc="zeta, profile drag coefficient (Table I)")
-    descent_power: str = key("signed", choices=DESCENT_POWERS,
-                             doc='climb term of eq. 7: "signed" W v_z (negative in descents, the paper) '
-                                 'or "clipped" W max(0, v_z) (a descent recovers no power)')
+    descent_power: str = key(
+        "signed",
+        choices=DESCENT_POWERS,
+        doc='climb term of eq. 7: "signed" W v_z (negative in descents, the paper) '
+        'or "clipped" W max(0, v_z) (a descent recovers no power)',
+    )
 
 
 @dataclass(frozen=True)
@@ -98,15 +128,27 @@ class Limits:
 
     slot_s: float = key(10.0, unit="s", gt=0, doc="t_c, slot length (Table I)")
     v_max_mps: float = key(120.0, unit="m/s", gt=0, doc="V_max, horizontal speed limit (Table I)")
-    u_max_mps: float = key(30.0, unit="m/s", gt=0, doc="U_max, vertical speed limit |v_z| (Table I, eq. 19c)")
-    a_max_mps2: float = key(8.0, unit="m/s^2", gt=0, doc="a_max, acceleration limit between slots (Table I)")
+    u_max_mps: float = key(
+        30.0, unit="m/s", gt=0, doc="U_max, vertical speed limit |v_z| (Table I, eq. 19c)"
+    )
+    a_max_mps2: float = key(
+        8.0, unit="m/s^2", gt=0, doc="a_max, acceleration limit between slots (Table I)"
+    )
     z_min_m: float = key(500.0, unit="m", ge=0, doc="Z_min, lowest altitude (Table I)")
     z_max_m: float = key(900.0, unit="m", doc="Z_max, highest altitude (Table I)")
-    p_max_w: float = key(3000.0, unit="W", gt=0, doc="P_max, flight plus transmit power per slot (eq. 19f)")
+    p_max_w: float = key(
+        3000.0, unit="W", gt=0, doc="P_max, flight plus transmit power per slot (eq. 19f)"
+    )
     p_tx_max_w: float = key(5.0, unit="W", gt=0, doc="transmit budget, beams plus AN, per slot")
-    r_min_bps_hz: float = key(0.5, unit="bps/Hz", ge=0, doc="R_min, least rate of every user (eq. 19g)")
-    r_max_bps_hz: float = key(1.0, unit="bps/Hz", ge=0,
-                              doc="R_max, most the eavesdropper may get of each user's beam (eq. 19h)")
+    r_min_bps_hz: float = key(
+        0.5, unit="bps/Hz", ge=0, doc="R_min, least rate of every user (eq. 19g)"
+    )
+    r_max_bps_hz: float = key(
+        1.0,
+        unit="bps/Hz",
+        ge=0,
+        doc="R_max, most the eavesdropper may get of each user's beam (eq. 19h)",
+    )
     an_power_min_w: float = key(0.0, unit="W", ge=0, doc="floor on the AN intensity, Tr M >= this")
 
 
@@ -116,9 +158,15 @@ class Channel:
 
     g0_db: float = key(-60.0, unit="dB", decibel=True, doc="beta_0, channel gain at 1 m")
     alpha_user: float = key(2.3, gt=0, doc="alpha_1, path-loss exponent to the users (Table I)")
-    alpha_eve: float = key(2.5, gt=0, doc="alpha_2, path-loss exponent to the eavesdropper (Table I)")
-    noise_dbm: float = key(-110.0, unit="dBm", decibel=True, doc="sigma^2, noise power at each user")
-    eve_noise_dbm: float = key(-110.0, unit="dBm", decibel=True, doc="sigma_e^2, noise power at the eavesdropper")
+    alpha_eve: float = key(
+        2.5, gt=0, doc="alpha_2, path-loss exponent to the eavesdropper (Table I)"
+    )
+    noise_dbm: float = key(
+        -110.0, unit="dBm", decibel=True, doc="sigma^2, noise power at each user"
+    )
+    eve_noise_dbm: float = key(
+        -110.0, unit="dBm", decibel=True, doc="sigma_e^2, noise power at the eavesdropper"
+    )
 
 
 @dataclass(frozen=True)
@@ -136,31 +184,52 @@ class Eavesdropper:
     several, each with an error disc.
     """
 
-    position_m: Vec2 = key((1500.0, 250.0), unit="m", magnitude=True, doc="ground position (x, y); z = 0")
+    position_m: Vec2 = key(
+        (1500.0, 250.0), unit="m", magnitude=True, doc="ground position (x, y); z = 0"
+    )
 
 
 @dataclass(frozen=True)
 class EavesdropperRegion:
     """One eavesdropper of a ``[[eavesdroppers]]`` table: an estimate and a disc it lies in."""
 
-    position_m: Vec2 = key(unit="m", magnitude=True,
-                           doc="the estimated ground position (x, y), centre of the error disc; z = 0")
-    error_radius_m: float = key(0.0, unit="m", ge=0, magnitude=True,
-                                doc="radius of the disc around the estimate in which the eavesdropper lies")
-    true_position_m: Vec2 | None = key(None, unit="m", magnitude=True,
-                                       doc="where it really is, inside the disc; omitted: drawn uniformly "
-                                           "in the disc from the case's seed")
+    position_m: Vec2 = key(
+        unit="m",
+        magnitude=True,
+        doc="the estimated ground position (x, y), centre of the error disc; z = 0",
+    )
+    error_radius_m: float = key(
+        0.0,
+        unit="m",
+        ge=0,
+        magnitude=True,
+        doc="radius of the disc around the estimate in which the eavesdropper lies",
+    )
+    true_position_m: Vec2 | None = key(
+        None,
+        unit="m",
+        magnitude=True,
+        doc="where it really is, inside the disc; omitted: drawn uniformly "
+        "in the disc from the case's seed",
+    )
 
 
 @dataclass(frozen=True)
 class Robust:
     """What the design protects against when eavesdroppers' positions are uncertain."""
 
-    design: str = key("auto", choices=DESIGNS,
-                      doc='"nominal" plans against the estimates, "robust" against every protected point '
-                          'of every disc; "auto": robust when any error radius > 0')
-    samples: int = key(17, ge=1, doc="protected points per disc of the robust design: its centre and "
-                                    "samples - 1 equally spaced on its rim")
+    design: str = key(
+        "auto",
+        choices=DESIGNS,
+        doc='"nominal" plans against the estimates, "robust" against every protected point '
+        'of every disc; "auto": robust when any error radius > 0',
+    )
+    samples: int = key(
+        17,
+        ge=1,
+        doc="protected points per disc of the robust design: its centre and "
+        "samples - 1 equally spaced on its rim",
+    )
 
 
 @dataclass(frozen=True)
@@ -168,11 +237,18 @@ class Weights:
     """Weights of the objective J (eq. 19); every term is normalised."""
 
     distance: float = key(5.0, ge=0, doc="varpi_1, weight of the distance to the goal")
-    flight_power: float = key(0.1, ge=0, doc="varpi_2, weight of the propulsion power (per hover power)")
+    flight_power: float = key(
+        0.1, ge=0, doc="varpi_2, weight of the propulsion power (per hover power)"
+    )
     secrecy: float = key(0.01, ge=0, doc="varpi_3, weight of the sum secrecy rate")
-    transmit_power: float = key(0.05, ge=0, doc="varpi_4, weight of the transmit power (0 is the paper)")
-    distance_form: str = key("linear", choices=DISTANCE_FORMS,
-                             doc='distance term: "linear" |q - q_B| or "squared" |q - q_B|^2 (the paper)')
+    transmit_power: float = key(
+        0.05, ge=0, doc="varpi_4, weight of the transmit power (0 is the paper)"
+    )
+    distance_form: str = key(
+        "linear",
+        choices=DISTANCE_FORMS,
+        doc='distance term: "linear" |q - q_B| or "squared" |q - q_B|^2 (the paper)',
+    )
 
 
 @dataclass(frozen=True)
@@ -181,17 +257,28 @@ class MPC:
 
     horizon: int = key(5, ge=1, doc="N_p, the horizon has N_p + 1 slots")
     inner_iterations: int = key(3, ge=1, doc="tau, rounds of P4 -> P5.2 -> P6.1 per slot")
-    goal_tolerance_m: float = key(50.0, unit="m", gt=0, doc="eps, the flight ends once within this of q_B")
+    goal_tolerance_m: float = key(
+        50.0, unit="m", gt=0, doc="eps, the flight ends once within this of q_B"
+    )
     max_slots: int = key(80, ge=1, doc="the flight stops after this many slots, arrived or not")
-    rank1_penalty: float = key(0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 54-56, 69)")
-    slack_penalty: float = key(10.0, ge=0,
-                               doc="price per bps/Hz of violating a rate constraint (elastic constraints)")
-    p4_slack_scale: float = key(0.1, ge=0,
-                                doc="P4 prices its rate slacks at slack_penalty times this "
-                                    "(1 is the paper; P5.2, P6.1 and Phi keep slack_penalty)")
-    power_bound: str = key("slack", choices=POWER_BOUNDS,
-                           doc='P4\'s bound of the induced power: "slack" (slack variable y, valid at every '
-                               'velocity) or "tangent" (tangent of g(v_h), Lemma 1)')
+    rank1_penalty: float = key(
+        0.01, ge=0, doc="delta, weight of the rank-one penalty of P5.2/P6.1 (eq. 54-56, 69)"
+    )
+    slack_penalty: float = key(
+        10.0, ge=0, doc="price per bps/Hz of violating a rate constraint (elastic constraints)"
+    )
+    p4_slack_scale: float = key(
+        0.1,
+        ge=0,
+        doc="P4 prices its rate slacks at slack_penalty times this "
+        "(1 is the paper; P5.2, P6.1 and Phi keep slack_penalty)",
+    )
+    power_bound: str = key(
+        "slack",
+        choices=POWER_BOUNDS,
+        doc='P4\'s bound of the induced power: "slack" (slack variable y, valid at every '
+        'velocity) or "tangent" (tangent of g(v_h), Lemma 1)',
+    )
 
 
 @dataclass(frozen=True)
@@ -205,21 +292,36 @@ class BCD:
 class Solver:
     """How the convex subproblems are solved."""
 
-    reuse: bool = key(True, doc="compile each problem once and re-solve it; false rebuilds every solve")
-    method: str = key("sdp", choices=SOLVER_METHODS,
-                      doc='P5/P6 as the paper\'s SDPs ("sdp") or over the vectors directly ("vector")')
+    reuse: bool = key(
+        True, doc="compile each problem once and re-solve it; false rebuilds every solve"
+    )
+    method: str = key(
+        "sdp",
+        choices=SOLVER_METHODS,
+        doc='P5/P6 as the paper\'s SDPs ("sdp") or over the vectors directly ("vector")',
+    )
 
 
 @dataclass(frozen=True)
 class Disturbance:
     """The disturbance d(i) added to every slot's motion, q(i+1) = q(i) + v(i) t_c + d(i) (eq. 2)."""
 
-    model: str = key("none", choices=DISTURBANCE_MODELS,
-                     doc='"none", "gaussian" (zero mean) or "wind" (a drift plus gaussian noise)')
-    std_m: float = key(0.0, unit="m", ge=0, magnitude=True, doc="per-axis standard deviation of d(i)")
-    wind_mps: Vec3 = key((0.0, 0.0, 0.0), unit="m/s", magnitude=True, doc='mean drift velocity (model "wind")')
-    forecast: str = key("none", choices=FORECASTS,
-                        doc='what offline MPC knows of the disturbance: "none", its "mean", or the "exact" draws')
+    model: str = key(
+        "none",
+        choices=DISTURBANCE_MODELS,
+        doc='"none", "gaussian" (zero mean) or "wind" (a drift plus gaussian noise)',
+    )
+    std_m: float = key(
+        0.0, unit="m", ge=0, magnitude=True, doc="per-axis standard deviation of d(i)"
+    )
+    wind_mps: Vec3 = key(
+        (0.0, 0.0, 0.0), unit="m/s", magnitude=True, doc='mean drift velocity (model "wind")'
+    )
+    forecast: str = key(
+        "none",
+        choices=FORECASTS,
+        doc='what offline MPC knows of the disturbance: "none", its "mean", or the "exact" draws',
+    )
 
 
 DEFAULT_USERS: tuple[User, ...] = (
@@ -235,9 +337,12 @@ class Scenario:
     """A fully resolved scenario: one sweep point, all methods and seeds."""
 
     name: str = key("scenario", doc="names the results folder, results/<name>/")
-    figure: str | None = key(None, doc="which of the paper's figures `uavsec plot` draws from these results")
-    methods: tuple[str, ...] = key(("online_mpc",), choices=METHODS,
-                                   doc="the methods to run, each its own case")
+    figure: str | None = key(
+        None, doc="which of the paper's figures `uavsec plot` draws from these results"
+    )
+    methods: tuple[str, ...] = key(
+        ("online_mpc",), choices=METHODS, doc="the methods to run, each its own case"
+    )
     seeds: tuple[int, ...] = key((0,), doc="one case per seed; a seed draws the disturbance")
     uav: UAV = field(default_factory=UAV)
     limits: Limits = field(default_factory=Limits)
@@ -245,8 +350,10 @@ class Scenario:
     users: tuple[User, ...] = key(DEFAULT_USERS, doc="the ground users, one [[users]] table each")
     eavesdropper: Eavesdropper = field(default_factory=Eavesdropper)
     eavesdroppers: tuple[EavesdropperRegion, ...] = key(
-        (), doc="the eavesdroppers, one [[eavesdroppers]] table each; without any, [eavesdropper] "
-                "is the only one (error radius 0)")
+        (),
+        doc="the eavesdroppers, one [[eavesdroppers]] table each; without any, [eavesdropper] "
+        "is the only one (error radius 0)",
+    )
     robust: Robust = field(default_factory=Robust)
     weights: Weights = field(default_factory=Weights)
     mpc: MPC = field(default_factory=MPC)
@@ -254,7 +361,9 @@ class Scenario:
     solver: Solver = field(default_factory=Solver)
     disturbance: Disturbance = field(default_factory=Disturbance)
     sweep: tuple[tuple[str, tuple], ...] = key(
-        (), doc='"table.key" = [values, ...]: every combination of the listed values is a sweep point')
+        (),
+        doc='"table.key" = [values, ...]: every combination of the listed values is a sweep point',
+    )
 
 
 @dataclass(frozen=True)

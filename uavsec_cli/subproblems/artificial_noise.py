@@ -18,8 +18,19 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, principal
-from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, column_times_ones, hermitian_value,
-                   ones_times_row, real_embedding, real_left_block, real_psd_variable, real_rows)
+from .base import (
+    LN2,
+    Subproblem,
+    column_times_ones,
+    elastic_rate_parameters,
+    hermitian_value,
+    ones_times_row,
+    real_embedding,
+    real_left_block,
+    real_psd_variable,
+    real_rows,
+    set_elastic_rate_parameters,
+)
 from .beamforming import _traces, normalised_channels, transmit_budget
 
 
@@ -52,26 +63,37 @@ class ArtificialNoiseProblem(Subproblem):
         }
         cost = 0
         # The bounds' right-hand sides and the rank term's linear part, kept for tests.
-        self.rate_lb, self.eve_ub, self.eve_ub_points, self.rank_lin = [], [], [], []  # eve_ub: first point
+        self.rate_lb, self.eve_ub, self.eve_ub_points, self.rank_lin = (
+            [],
+            [],
+            [],
+            [],
+        )  # eve_ub: first point
         for j in range(H):
             Mj, Z = self.M[j], self.Z[j]
             trM = cp.trace(Mj[:N, :N])
             left = real_left_block(Mj, N)
             self.rank_lin.append(p["U"][j] @ left)
-            self.rate_lb.append(cp.log(p["c"][j] + Z[:K]) / LN2
-                                - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j])
+            self.rate_lb.append(
+                cp.log(p["c"][j] + Z[:K]) / LN2 - cp.multiply(p["invI"][j], Z[:K]) + p["kapI"][j]
+            )
             if P > 1:  # every point at once: a (P, K) matrix of bounds
                 rows = slice(j * P, (j + 1) * P)
-                ub = (cp.multiply(p["invE"][rows], column_times_ones(Z[K:], K)) + p["kapE"][rows]
-                      - column_times_ones(cp.log(Z[K:] + 1.0), K) / LN2)
+                ub = (
+                    cp.multiply(p["invE"][rows], column_times_ones(Z[K:], K))
+                    + p["kapE"][rows]
+                    - column_times_ones(cp.log(Z[K:] + 1.0), K) / LN2
+                )
                 self.eve_ub_points.append([ub[e] for e in range(P)])
                 eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
             else:
-                self.eve_ub_points.append([p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2])
+                self.eve_ub_points.append(
+                    [p["invE"][j] * Z[K] + p["kapE"][j] - cp.log(Z[K] + 1.0) / LN2]
+                )
                 eve_cons = [self.Cv[j] >= self.eve_ub_points[j][0]]
             self.eve_ub.append(self.eve_ub_points[j][0])
             cons += [
-                Z == p["A"][j * (K + P):(j + 1) * (K + P)] @ left,
+                Z == p["A"][j * (K + P) : (j + 1) * (K + P)] @ left,
                 self.Rv[j] <= self.rate_lb[j],
                 *eve_cons,
                 trM >= p["an_min"],
@@ -98,7 +120,8 @@ class ArtificialNoiseProblem(Subproblem):
         u, _ = principal(it.M)  # (H, N)
         U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
         p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
-            H * (self.K + P), -1)
+            H * (self.K + P), -1
+        )
         p["U"].value = real_rows(U)
         p["c"].value = c
         p["invI"].value = 1.0 / (In * LN2)
@@ -122,4 +145,6 @@ class ArtificialNoiseProblem(Subproblem):
         for j in range(self.H):
             X = real_embedding(M[j])
             self.M[j].value = X
-            self.Z[j].value = self.par["A"].value[j * (K + P):(j + 1) * (K + P)] @ X[:, :N].flatten(order="F")
+            self.Z[j].value = self.par["A"].value[j * (K + P) : (j + 1) * (K + P)] @ X[
+                :, :N
+            ].flatten(order="F")

@@ -28,23 +28,56 @@ LN2 = float(np.log(2.0))
 # retry must not leak into the next case's solves (results must not depend on
 # which cases a worker ran before). SCS runs cold for the same reason.
 ATTEMPTS = (
-    ("CLARABEL", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7,
-                  "max_iter": 200, "static_regularization_constant": 1e-8}, False),
-    ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
-                  "max_iter": 400, "static_regularization_constant": 1e-7}, False),
+    (
+        "CLARABEL",
+        {
+            "tol_gap_abs": 1e-7,
+            "tol_gap_rel": 1e-7,
+            "tol_feas": 1e-7,
+            "max_iter": 200,
+            "static_regularization_constant": 1e-8,
+        },
+        False,
+    ),
+    (
+        "CLARABEL",
+        {
+            "tol_gap_abs": 1e-6,
+            "tol_gap_rel": 1e-6,
+            "tol_feas": 1e-6,
+            "max_iter": 400,
+            "static_regularization_constant": 1e-7,
+        },
+        False,
+    ),
     # Without equilibration and with shorter steps Clarabel solved P4 instances
     # on which both attempts above stalled (measured on saved failures).
-    ("CLARABEL", {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "max_iter": 400,
-                  "static_regularization_constant": 1e-7, "equilibrate_enable": False,
-                  "max_step_fraction": 0.9}, False),
+    (
+        "CLARABEL",
+        {
+            "tol_gap_abs": 1e-6,
+            "tol_gap_rel": 1e-6,
+            "tol_feas": 1e-6,
+            "max_iter": 400,
+            "static_regularization_constant": 1e-7,
+            "equilibrate_enable": False,
+            "max_step_fraction": 0.9,
+        },
+        False,
+    ),
     ("SCS", {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iters": 20000}, False),
 )
 # P4's exponential cones: at 1e-7 Clarabel stalls near 1e-6 and ends "almost solved"
 # after ~90 iterations, where 1e-6 is reached in ~30 (3x less solver time, the
 # same objective to 2e-6 relative; measured on the reference case). The SDPs
 # keep 1e-7: their step must not raise Phi (docs/model.md).
-ATTEMPTS_1E6 = (("CLARABEL", {**ATTEMPTS[0][1], "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6,
-                              "tol_feas": 1e-6}, False),) + ATTEMPTS[1:]
+ATTEMPTS_1E6 = (
+    (
+        "CLARABEL",
+        {**ATTEMPTS[0][1], "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6},
+        False,
+    ),
+) + ATTEMPTS[1:]
 ACCEPTED = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
 
 
@@ -59,7 +92,9 @@ class SolveStats:
     solver: str = ""  # the solver that produced it
 
 
-INACCURATE_MAX_VIOLATION = 1e-4  # an "optimal_inaccurate" point is used only if this close to feasible
+INACCURATE_MAX_VIOLATION = (
+    1e-4  # an "optimal_inaccurate" point is used only if this close to feasible
+)
 
 
 def _finite(variables) -> bool:
@@ -114,7 +149,7 @@ def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict:
     for var in problem.variables():
         new = lowered.get(var.id, var) if lowered else var
         offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
-        value = np.reshape(x[offset:offset + int(np.prod(shape, dtype=int))], shape, order="F")
+        value = np.reshape(x[offset : offset + int(np.prod(shape, dtype=int))], shape, order="F")
         values[var.id] = value if new is var else recover_value_for_leaf(var, value)
     return values
 
@@ -139,13 +174,18 @@ def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> f
     status = CLARABEL.STATUS_MAP.get(str(result.status), cp.SOLVER_ERROR)
     if status in cp.settings.ERROR:
         raise cp.error.SolverError(f"Solver 'CLARABEL' failed: {result.status}")
-    primal = _primal_values(problem, chain, inverse, np.asarray(result.x)) \
-        if status in cp.settings.SOLUTION_PRESENT else {}
+    primal = (
+        _primal_values(problem, chain, inverse, np.asarray(result.x))
+        if status in cp.settings.SOLUTION_PRESENT
+        else {}
+    )
     problem.unpack(Solution(status, float(result.obj_val), primal, {}, {}))
     return float(result.solve_time)
 
 
-def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tuple[str, float, bool, str]:
+def solve_with_fallback(
+    problem: cp.Problem, variables, attempts=ATTEMPTS
+) -> tuple[str, float, bool, str]:
     """Solve, retrying with relaxed Clarabel settings and then SCS (docs/decisions.md, "Numerics and solver").
 
     Returns (status, summed solver time, ok, solver name). Never raises on a
@@ -176,11 +216,17 @@ def solve_with_fallback(problem: cp.Problem, variables, attempts=ATTEMPTS) -> tu
             continue
         solver_s += float(solve_time or 0.0)
         if _usable(problem, variables, solver):
-            status = problem.status if not statuses else f"{problem.status} ({solver} after {', '.join(statuses)})"
+            status = (
+                problem.status
+                if not statuses
+                else f"{problem.status} ({solver} after {', '.join(statuses)})"
+            )
             return status, solver_s, True, solver
         finite = problem.status not in ACCEPTED or _finite(variables)
         if not finite:  # discard it: cvxpy evaluates expressions at the variables' values when
-            _clear(variables)  # it recompiles for another solver, and a NaN there would raise forever
+            _clear(
+                variables
+            )  # it recompiles for another solver, and a NaN there would raise forever
         statuses.append(f"{solver}:{problem.status}" + ("" if finite else " but NaN/inf"))
     return "failed: " + ", ".join(statuses), solver_s, False, ""
 
@@ -191,8 +237,12 @@ def elastic_rate_parameters() -> dict:
     The slack price is ``mpc.slack_penalty`` in P5.2 and P6.1 and
     ``slack_penalty * mpc.p4_slack_scale`` in P4 (:func:`set_elastic_rate_parameters`).
     """
-    return {"w_sec": cp.Parameter(nonneg=True), "slack": cp.Parameter(nonneg=True),
-            "r_min": cp.Parameter(), "r_max": cp.Parameter()}
+    return {
+        "w_sec": cp.Parameter(nonneg=True),
+        "slack": cp.Parameter(nonneg=True),
+        "r_min": cp.Parameter(),
+        "r_max": cp.Parameter(),
+    }
 
 
 def elastic_rate_terms(Rv, Cv, sr, sc, p: dict):
@@ -262,8 +312,9 @@ class Subproblem:
         if not self.reuse:
             self._build()
         self._set(it, data)
-        status, solver_s, ok, solver = solve_with_fallback(self.problem, self.problem.variables(),
-                                                         self.attempts)
+        status, solver_s, ok, solver = solve_with_fallback(
+            self.problem, self.problem.variables(), self.attempts
+        )
         new = self._extract(it, data) if ok else it
         return new, SolveStats(status, solver_s, time.perf_counter() - t0, ok, solver)
 

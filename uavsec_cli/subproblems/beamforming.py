@@ -26,8 +26,18 @@ import numpy as np
 from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
-from .base import (elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, hermitian_value, real_embedding, real_left_block,
-                   ones_times_row, real_psd_variable, real_rows)
+from .base import (
+    LN2,
+    Subproblem,
+    elastic_rate_parameters,
+    hermitian_value,
+    ones_times_row,
+    real_embedding,
+    real_left_block,
+    real_psd_variable,
+    real_rows,
+    set_elastic_rate_parameters,
+)
 
 
 def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
@@ -89,16 +99,23 @@ class BeamformingProblem(Subproblem):
             Y = cp.vstack([self.Z[j][r][:K] for r in range(K)])  # Y[r, k]
             total = cp.sum(Y, axis=0)
             own = cp.hstack([Y[k, k] for k in range(K)])
-            A_j = p["A"][j * (K + P):(j + 1) * (K + P)]
-            self.rank_lin.append(cp.hstack([p["U"][j * K + k] @ real_left_block(self.W[j][k], N)
-                                            for k in range(K)]))
+            A_j = p["A"][j * (K + P) : (j + 1) * (K + P)]
+            self.rank_lin.append(
+                cp.hstack([p["U"][j * K + k] @ real_left_block(self.W[j][k], N) for k in range(K)])
+            )
             for r in range(K):
                 cons.append(self.Z[j][r] == A_j @ real_left_block(self.W[j][r], N))
-            self.rate_lb.append(cp.log(total + p["b1"][j]) / LN2
-                                - cp.multiply(p["invI"][j], total - own) + p["kapI"][j])
+            self.rate_lb.append(
+                cp.log(total + p["b1"][j]) / LN2
+                - cp.multiply(p["invI"][j], total - own)
+                + p["kapI"][j]
+            )
             if P > 1:  # every point at once: a (P, K) matrix of bounds
                 rows = slice(j * P, (j + 1) * P)
-                ub = cp.multiply(p["invE"][rows], cp.vstack([self.Z[j][k][K:] for k in range(K)]).T) + p["kapE"][rows]
+                ub = (
+                    cp.multiply(p["invE"][rows], cp.vstack([self.Z[j][k][K:] for k in range(K)]).T)
+                    + p["kapE"][rows]
+                )
                 self.eve_ub_points.append([ub[e] for e in range(P)])
                 eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
             else:
@@ -121,10 +138,17 @@ class BeamformingProblem(Subproblem):
             f = np.real(np.einsum("jab,jba->j", G, it.M))
             En = np.real(np.einsum("jab,jkba->jk", G, it.W)) + f[:, None] + 1.0
             invE.append(1.0 / (En * LN2))
-            kapE.append(np.log2(En) + (f[:, None] + 1.0) / (En * LN2) - 1.0 / LN2 - np.log2(f + 1.0)[:, None])
+            kapE.append(
+                np.log2(En)
+                + (f[:, None] + 1.0) / (En * LN2)
+                - 1.0 / LN2
+                - np.log2(f + 1.0)[:, None]
+            )
         u, _ = principal(it.W)  # (H, K, N)
         U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
-        p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(H * (K + P), -1)
+        p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
+            H * (K + P), -1
+        )
         p["U"].value = real_rows(U).reshape(H * K, -1)
         p["b1"].value = bM + 1.0
         p["invI"].value = 1.0 / (In * LN2)
@@ -145,7 +169,7 @@ class BeamformingProblem(Subproblem):
         """Assign W (H, K, N, N) and its traces to the variables, to evaluate the bounds there."""
         N = self.N
         for j in range(self.H):
-            A_j = self.par["A"].value[j * (self.K + self.P):(j + 1) * (self.K + self.P)]
+            A_j = self.par["A"].value[j * (self.K + self.P) : (j + 1) * (self.K + self.P)]
             for r in range(self.K):
                 X = real_embedding(W[j, r])
                 self.W[j][r].value = X

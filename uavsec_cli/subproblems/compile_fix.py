@@ -27,8 +27,10 @@ import scipy.sparse as sp
 from cvxpy.reductions.solvers.conic_solvers import conic_solver as _conic
 
 _ORIGINAL = getattr(_conic, "as_block_diag_linear_operator", None)
-_HAS_OPERATORS = all(hasattr(_conic, name) for name in (
-    "LinearOperator", "IdentityOperator", "NegativeIdentityOperator"))
+_HAS_OPERATORS = all(
+    hasattr(_conic, name)
+    for name in ("LinearOperator", "IdentityOperator", "NegativeIdentityOperator")
+)
 
 
 def block_diag_operator(matrices):

@@ -34,11 +34,21 @@ from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
 from ..model.power import g_tangent_at, slack_bound_terms
 from ..model.rates import received_power
-from .base import (ATTEMPTS_1E6, LN2, Subproblem, column_times_ones, elastic_rate_parameters, elastic_rate_terms,
-                   ones_times_row, set_elastic_rate_parameters)
+from .base import (
+    ATTEMPTS_1E6,
+    LN2,
+    Subproblem,
+    column_times_ones,
+    elastic_rate_parameters,
+    elastic_rate_terms,
+    ones_times_row,
+    set_elastic_rate_parameters,
+)
 
 KM = 1000.0
-SPEED = 10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
+SPEED = (
+    10.0  # velocities are optimised in units of 10 m/s, tau in units of (10 m/s)^2 (conditioning)
+)
 TINY = 1e-12  # floor on gains inside logarithms: F_X grows with X, so a floor keeps the bound valid
 U_FLOOR = (1.0 / KM) ** 2  # floor on |q^n - p|^2 [km^2]: the model's 1 m distance floor (path_gain)
 
@@ -84,20 +94,37 @@ class TrajectoryProblem(Subproblem):
             tau = cp.Variable(H, pos=True)  # epigraph of g's tangent (Lemma 1)
         fly = cp.Variable(H)  # P_ub(v_j) / P_hover
         p = self.par = {
-            "q0": cp.Parameter(3), "goal": cp.Parameter(3), "v_prev": cp.Parameter(3),
+            "q0": cp.Parameter(3),
+            "goal": cp.Parameter(3),
+            "v_prev": cp.Parameter(3),
             "tc": cp.Parameter(nonneg=True),  # km travelled per slot at one velocity unit
-            "v_max": cp.Parameter(nonneg=True), "u_max": cp.Parameter(nonneg=True),
-            "dv_max": cp.Parameter(nonneg=True), "z_min": cp.Parameter(), "z_max": cp.Parameter(),
-            "c_ind": cp.Parameter(nonneg=True), "c_climb": cp.Parameter(nonneg=True),
-            "c_drag": cp.Parameter(nonneg=True), "fly_cap": cp.Parameter(H),
-            "w_dist": cp.Parameter(nonneg=True), "w_fly": cp.Parameter(nonneg=True),
+            "v_max": cp.Parameter(nonneg=True),
+            "u_max": cp.Parameter(nonneg=True),
+            "dv_max": cp.Parameter(nonneg=True),
+            "z_min": cp.Parameter(),
+            "z_max": cp.Parameter(),
+            "c_ind": cp.Parameter(nonneg=True),
+            "c_climb": cp.Parameter(nonneg=True),
+            "c_drag": cp.Parameter(nonneg=True),
+            "fly_cap": cp.Parameter(H),
+            "w_dist": cp.Parameter(nonneg=True),
+            "w_fly": cp.Parameter(nonneg=True),
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         if slack_form:  # y^-2 <= y2n y + y1 . v_h + y0 (slack_bound_terms)
-            p.update({"y2n": cp.Parameter(H, nonneg=True), "y1": cp.Parameter((H, 2)),
-                      "y0": cp.Parameter(H)})
-            induced_bound = [cp.power(y, -2) <= cp.multiply(p["y2n"], y) + p["y0"]
-                             + cp.sum(cp.multiply(p["y1"], self.v[:, :2]), axis=1)]
+            p.update(
+                {
+                    "y2n": cp.Parameter(H, nonneg=True),
+                    "y1": cp.Parameter((H, 2)),
+                    "y0": cp.Parameter(H),
+                }
+            )
+            induced_bound = [
+                cp.power(y, -2)
+                <= cp.multiply(p["y2n"], y)
+                + p["y0"]
+                + cp.sum(cp.multiply(p["y1"], self.v[:, :2]), axis=1)
+            ]
         else:
             p.update({"g0": cp.Parameter(H), "g1": cp.Parameter((H, 2))})  # tau <= g0 + g1 . v_h
             induced_bound = [tau <= p["g0"] + cp.sum(cp.multiply(p["g1"], self.v[:, :2]), axis=1)]
@@ -105,20 +132,25 @@ class TrajectoryProblem(Subproblem):
             self.pos[0] == p["q0"] + p["tc"] * self.v[0],
             err == self.pos - np.ones((H, 1)) @ cp.reshape(p["goal"], (1, 3), order="C"),
             cp.norm(self.v[0] - p["v_prev"]) <= p["dv_max"],
-            self.pos[:, 2] >= p["z_min"], self.pos[:, 2] <= p["z_max"],
+            self.pos[:, 2] >= p["z_min"],
+            self.pos[:, 2] <= p["z_max"],
             cp.abs(self.v[:, 2]) <= p["u_max"],
             *induced_bound,
             fly <= p["fly_cap"],
         ]
         for j in range(H):
             if j > 0:
-                cons += [self.pos[j] == self.pos[j - 1] + p["tc"] * self.v[j],
-                         cp.norm(self.v[j] - self.v[j - 1]) <= p["dv_max"]]
+                cons += [
+                    self.pos[j] == self.pos[j - 1] + p["tc"] * self.v[j],
+                    cp.norm(self.v[j] - self.v[j - 1]) <= p["dv_max"],
+                ]
             speed = cp.norm(self.v[j, :2])
             induced = p["c_ind"] * (y[j] if slack_form else cp.power(tau[j], -0.5))
             climb = cp.pos(self.v[j, 2]) if clipped else self.v[j, 2]
-            cons += [speed <= p["v_max"],
-                     fly[j] >= induced + p["c_climb"] * climb + p["c_drag"] * cp.power(speed, 3)]
+            cons += [
+                speed <= p["v_max"],
+                fly[j] >= induced + p["c_climb"] * climb + p["c_drag"] * cp.power(speed, 3),
+            ]
         dist = cp.sum_squares(err, axis=1) if squared else cp.norm(err, axis=1)
         cost = p["w_dist"] * cp.sum(dist) + p["w_fly"] * cp.sum(fly)
         if S > 0:
@@ -131,15 +163,24 @@ class TrajectoryProblem(Subproblem):
         Eavesdropper parameters and s_e have one row per slot and protected point, j P + e.
         """
         P = self.P
-        p.update({
-            "slope_u": cp.Parameter((S, K), nonneg=True), "lin_u": cp.Parameter((S * K, 3)),
-            "k_u": cp.Parameter((S, K)), "lnB": cp.Parameter((S, K)),
-            "Lc_u": cp.Parameter((S * K, 3)), "L0_u": cp.Parameter((S, K)),
-            "half_a_u": cp.Parameter(nonneg=True), "half_a_e": cp.Parameter(nonneg=True),
-            "slope_e": cp.Parameter(S * P, nonneg=True), "lin_e": cp.Parameter((S * P, 3)),
-            "k_e": cp.Parameter(S * P), "lnA": cp.Parameter((S * P, K)),
-            "Lc_e": cp.Parameter((S * P, 3)), "L0_e": cp.Parameter(S * P),
-        })
+        p.update(
+            {
+                "slope_u": cp.Parameter((S, K), nonneg=True),
+                "lin_u": cp.Parameter((S * K, 3)),
+                "k_u": cp.Parameter((S, K)),
+                "lnB": cp.Parameter((S, K)),
+                "Lc_u": cp.Parameter((S * K, 3)),
+                "L0_u": cp.Parameter((S, K)),
+                "half_a_u": cp.Parameter(nonneg=True),
+                "half_a_e": cp.Parameter(nonneg=True),
+                "slope_e": cp.Parameter(S * P, nonneg=True),
+                "lin_e": cp.Parameter((S * P, 3)),
+                "k_e": cp.Parameter(S * P),
+                "lnA": cp.Parameter((S * P, K)),
+                "Lc_e": cp.Parameter((S * P, 3)),
+                "L0_e": cp.Parameter(S * P),
+            }
+        )
         s_u = cp.Variable((S, K))
         s_e = cp.Variable(S * P)
         self._rate_variables(S)  # Rv, Cv and their slacks sr, sc
@@ -157,20 +198,29 @@ class TrajectoryProblem(Subproblem):
                 cons.append(s_e[rows] <= cp.log(p["Lc_e"][rows] @ x + p["L0_e"][rows]))
                 expo = p["lnA"][rows] - column_times_ones(p["half_a_e"] * s_e[rows], K)
                 eve_mat = cp.logistic(expo) / LN2 + column_times_ones(
-                    cp.multiply(p["slope_e"][rows], sq) - p["lin_e"][rows] @ x + p["k_e"][rows], K)
+                    cp.multiply(p["slope_e"][rows], sq) - p["lin_e"][rows] @ x + p["k_e"][rows], K
+                )
                 cons.append(ones_times_row(self.Cv[j], P) >= eve_mat)
             else:
                 cons.append(s_e[j] <= cp.log(p["Lc_e"][j] @ x + p["L0_e"][j]))
             for k in range(K):
                 self.rate_lb[j][k] = (
-                    -p["slope_u"][j, k] * sq + p["lin_u"][j * K + k] @ x + p["k_u"][j, k]
-                    - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]])) / LN2)
+                    -p["slope_u"][j, k] * sq
+                    + p["lin_u"][j * K + k] @ x
+                    + p["k_u"][j, k]
+                    - cp.log_sum_exp(cp.hstack([0.0, p["lnB"][j, k] - p["half_a_u"] * s_u[j, k]]))
+                    / LN2
+                )
                 if P > 1:
                     self.eve_ub_points[j][k] = [eve_mat[e, k] for e in range(P)]
                 else:
                     self.eve_ub_points[j][k] = [
-                        cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]])) / LN2
-                        + p["slope_e"][j] * sq - p["lin_e"][j] @ x + p["k_e"][j]]
+                        cp.log_sum_exp(cp.hstack([0.0, p["lnA"][j, k] - p["half_a_e"] * s_e[j]]))
+                        / LN2
+                        + p["slope_e"][j] * sq
+                        - p["lin_e"][j] @ x
+                        + p["k_e"][j]
+                    ]
                 self.eve_ub[j][k] = self.eve_ub_points[j][k][0]
                 cons += [
                     s_u[j, k] <= cp.log(p["Lc_u"][j * K + k] @ x + p["L0_u"][j, k]),
@@ -222,11 +272,11 @@ class TrajectoryProblem(Subproblem):
     def _set_rates(self, it: Iterate, data: CaseData) -> None:
         """Tangent data of the rate bounds at the iterate's positions q_1 .. q_{H-1}."""
         p, S = self.par, self.H - 1
-        xn = it.q[1:S + 1] / KM  # (S, 3)
+        xn = it.q[1 : S + 1] / KM  # (S, 3)
         users = data.users / KM
-        W, M = it.W[1:S + 1], it.M[1:S + 1]
+        W, M = it.W[1 : S + 1], it.M[1 : S + 1]
         # Frozen steering at the iterate: a[j,k,r] = |hbar_k^H w_r|^2, b[j,k] = hbar_k^H M hbar_k.
-        hb = data.user_steering(it.q[1:S + 1])  # (S, K, N)
+        hb = data.user_steering(it.q[1 : S + 1])  # (S, K, N)
         # Clipped at 0: round-off in a PSD iterate must not flip the sign of a slope.
         a = np.maximum(np.real(np.einsum("jka,jrab,jkb->jkr", hb, W, np.conj(hb))), 0.0)
         b = np.maximum(received_power(hb, M[:, None]), 0.0)
@@ -247,11 +297,12 @@ class TrajectoryProblem(Subproblem):
         p["L0_u"].value = u_n - np.sum(Lc * xn[:, None, :], axis=-1)
         p["half_a_u"].value = data.alpha_user / 2.0
         p["half_a_e"].value = data.alpha_eve / 2.0
-        # Eavesdropper, per protected point: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M gbar.
+        # Eavesdropper, per protected point: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M
+        # gbar.
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
         ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
         rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
-        for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1:S + 1])):  # gb (S, N)
+        for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
             eve = point / KM
             ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
             be = np.maximum(received_power(gb, M), 0.0)

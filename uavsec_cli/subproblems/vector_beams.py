@@ -53,7 +53,13 @@ import cvxpy as cp
 import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
-from .base import elastic_rate_parameters, set_elastic_rate_parameters, LN2, Subproblem, ones_times_row
+from .base import (
+    LN2,
+    Subproblem,
+    elastic_rate_parameters,
+    ones_times_row,
+    set_elastic_rate_parameters,
+)
 from .beamforming import transmit_budget
 
 RATE_BOUNDS = ("log_sinr", "qol")
@@ -62,8 +68,10 @@ RATE_BOUNDS = ("log_sinr", "qol")
 def normalised_rows(it: Iterate, data: CaseData) -> tuple[np.ndarray, list[np.ndarray]]:
     """h_{j,k}^H / sigma (H, K, N), and g_{j,p}^H / sigma_e (H, N) for each protected point p (a list)."""
     q = it.q[: it.v.shape[0]]
-    return (data.user_rows(q) / np.sqrt(data.sigma2),
-            [row / np.sqrt(data.sigma_e2) for row in data.eve_rows(q)])
+    return (
+        data.user_rows(q) / np.sqrt(data.sigma2),
+        [row / np.sqrt(data.sigma_e2) for row in data.eve_rows(q)],
+    )
 
 
 def received(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -123,7 +131,8 @@ class VectorBeamformingProblem(Subproblem):
         self.x = [cp.Variable((2 * N, K), name=f"w{j}") for j in range(H)]
         self.lam = cp.Variable((H, K)) if log_sinr else None  # lambda_jk <= ln Re(l_jk w_jk)
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
-        # Row (j, k) of a "lin" parameter is row j K + k; of an "amp" parameter rows 2(j K + k) + {0, 1}.
+        # Row (j, k) of a "lin" parameter is row j K + k; of an "amp" parameter rows 2(j K + k) +
+        # {0, 1}.
         p = self.par = {
             # log_sinr: Re-row of l_jk (unit norm); qol: Re-row of conj(a^n) h^H / I^n
             "lin": cp.Parameter((H * K, 2 * N)),
@@ -151,22 +160,26 @@ class VectorBeamformingProblem(Subproblem):
                 amp = slice(2 * row, 2 * row + 2)
                 others = [r for r in range(K) if r != k]
                 lin.append(p["lin"][row] @ x[:, k])
-                interference.append(cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0))
+                interference.append(
+                    cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0)
+                )
                 if P > 1:  # |g_p^H w_k|^2 of every point p at once
-                    blk = p["Ge"][2 * (j * K + k) * P:2 * (j * K + k + 1) * P] @ x[:, k]
+                    blk = p["Ge"][2 * (j * K + k) * P : 2 * (j * K + k + 1) * P] @ x[:, k]
                     eve[0].append(cp.sum(cp.reshape(cp.square(blk), (P, 2), order="C"), axis=1))
                 else:
-                    eve[0].append(cp.sum_squares(p["Ge"][2 * row:2 * row + 2] @ x[:, k]))
+                    eve[0].append(cp.sum_squares(p["Ge"][2 * row : 2 * row + 2] @ x[:, k]))
             lin, interference = cp.hstack(lin), cp.hstack(interference)
             if log_sinr:
                 self.s_hat.append(lin)
                 cons.append(self.lam[j] <= cp.log(lin))
-                self.rate_lb.append(2.0 * cp.multiply(p["beta"][j], self.lam[j]) - interference + p["kL"][j])
+                self.rate_lb.append(
+                    2.0 * cp.multiply(p["beta"][j], self.lam[j]) - interference + p["kL"][j]
+                )
             else:
                 self.sinr_lb.append(2.0 * lin - interference + p["kL"][j])  # the tangent of |a|^2/I
                 self.rate_lb.append(cp.log(1.0 + self.sinr_lb[j]) / LN2)
             if P > 1:  # a (P, K) matrix of bounds
-                ub = cp.vstack(eve[0]).T + p["kapE"][j * P:(j + 1) * P]
+                ub = cp.vstack(eve[0]).T + p["kapE"][j * P : (j + 1) * P]
                 self.eve_ub_points.append([ub[e] for e in range(P)])
                 eve_cons = [ones_times_row(self.Cv[j], P) >= ub]
             else:
@@ -193,11 +206,15 @@ class VectorBeamformingProblem(Subproblem):
             beta = xn / ((1.0 + xn) * LN2)
             hnorm = np.linalg.norm(h, axis=-1)
             # 2 beta ln(|h| / |a^n|): -> 0 as a^n -> 0 (beta ~ |a^n|^2), and 0 at a^n = 0
-            log_ratio = np.where(a2 > 0.0, np.log(hnorm) - 0.5 * np.log(np.where(a2 > 0.0, a2, 1.0)), 0.0)
+            log_ratio = np.where(
+                a2 > 0.0, np.log(hnorm) - 0.5 * np.log(np.where(a2 > 0.0, a2, 1.0)), 0.0
+            )
             lin = (_phase(own) / hnorm)[..., None] * h
             coef = beta / In
             p["beta"].value = beta
-            p["kL"].value = np.log2(1.0 + xn) + 2.0 * beta * log_ratio + beta * (1.0 - (bM + 1.0) / In)
+            p["kL"].value = (
+                np.log2(1.0 + xn) + 2.0 * beta * log_ratio + beta * (1.0 - (bM + 1.0) / In)
+            )
         else:
             lin = (np.conj(own) / In)[..., None] * h
             coef = a2 / In**2

@@ -45,9 +45,23 @@ import numpy as np
 
 from ..control.case_data import CaseData, Iterate, rank_one_vector
 from ..control.objective import best_per_slot
-from .base import LN2, Subproblem, column_times_ones, elastic_rate_parameters, ones_times_row, set_elastic_rate_parameters
+from .base import (
+    LN2,
+    Subproblem,
+    column_times_ones,
+    elastic_rate_parameters,
+    ones_times_row,
+    set_elastic_rate_parameters,
+)
 from .beamforming import transmit_budget
-from .vector_beams import amplitude_rows, normalised_rows, real_part_row, received, stack_real, unstack_real
+from .vector_beams import (
+    amplitude_rows,
+    normalised_rows,
+    real_part_row,
+    received,
+    stack_real,
+    unstack_real,
+)
 
 TINY_AN = 1e-12  # |m^n|^2 [W] below which m^n counts as zero for the floor's tangent
 
@@ -87,9 +101,12 @@ class VectorNoiseProblem(Subproblem):
         K, N, H, P = self.K, self.N, self.H, self.P
         self.x = [cp.Variable(2 * N, name=f"m{j}") for j in range(H)]  # [Re m_j; Im m_j]
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
-        # Row (j, k) of a Re-row parameter is row j K + k; of an amplitude parameter rows 2(j K + k) + {0, 1}.
+        # Row (j, k) of a Re-row parameter is row j K + k; of an amplitude parameter rows 2(j K + k)
+        # + {0, 1}.
         p = self.par = {
-            "Lz": cp.Parameter((H * K, 2 * N)),  # Re-rows of conj(z^n) h_jk^H: Lz m = Re(conj(z^n) z)
+            "Lz": cp.Parameter(
+                (H * K, 2 * N)
+            ),  # Re-rows of conj(z^n) h_jk^H: Lz m = Re(conj(z^n) z)
             "c0": cp.Parameter((H, K)),  # c_k - |z^n|^2
             "Bi": cp.Parameter((2 * H * K, 2 * N)),  # amplitude rows of sqrt(1/(I^n ln2)) h_jk^H
             "kapI": cp.Parameter((H, K)),
@@ -106,19 +123,32 @@ class VectorNoiseProblem(Subproblem):
             **elastic_rate_parameters(),  # varpi_3, slack price, R_min, R_max
         }
         cons, cost = [], 0
-        # kept for tests; eve_ub[j] is the first protected point's bound, eve_ub_points[j][p] every point's
+        # kept for tests; eve_ub[j] is the first protected point's bound, eve_ub_points[j][p] every
+        # point's
         self.rate_lb, self.eve_ub, self.eve_ub_points, self.an_lb = [], [], [], []
         for j in range(H):
             x = self.x[j]
             amp = [slice(2 * (j * K + k), 2 * (j * K + k) + 2) for k in range(K)]
-            log_T = cp.log(p["c0"][j] + 2.0 * (p["Lz"][j * K:(j + 1) * K] @ x)) / LN2
+            log_T = cp.log(p["c0"][j] + 2.0 * (p["Lz"][j * K : (j + 1) * K] @ x)) / LN2
             tan_I = cp.hstack([cp.sum_squares(p["Bi"][a] @ x) for a in amp])
             self.rate_lb.append(log_T - tan_I + p["kapI"][j])
             if P > 1:  # every point at once: a (P, K) matrix of bounds
                 rows = slice(j * P, (j + 1) * P)
-                tan_E = cp.vstack([cp.sum(cp.reshape(cp.square(
-                    p["Ge"][2 * (j * K + k) * P:2 * (j * K + k + 1) * P] @ x), (P, 2), order="C"), axis=1)
-                    for k in range(K)]).T
+                tan_E = cp.vstack(
+                    [
+                        cp.sum(
+                            cp.reshape(
+                                cp.square(
+                                    p["Ge"][2 * (j * K + k) * P : 2 * (j * K + k + 1) * P] @ x
+                                ),
+                                (P, 2),
+                                order="C",
+                            ),
+                            axis=1,
+                        )
+                        for k in range(K)
+                    ]
+                ).T
                 log_F = cp.log(p["f0"][rows] + 2.0 * (p["Lu"][rows] @ x)) / LN2
                 ub = tan_E + p["kapE"][rows] - column_times_ones(log_F, K)
                 points = [ub[e] for e in range(P)]
@@ -158,7 +188,9 @@ class VectorNoiseProblem(Subproblem):
             u = np.einsum("ja,ja->j", gp, m)
             e = received(gp[:, None], it.W)  # (H, K)
             En = e + 1.0 + np.abs(u)[:, None] ** 2
-            Ge.append(amplitude_rows(np.sqrt(1.0 / (En * LN2))[..., None] * gp[:, None]))  # (H, K, 2, 2N)
+            Ge.append(
+                amplitude_rows(np.sqrt(1.0 / (En * LN2))[..., None] * gp[:, None])
+            )  # (H, K, 2, 2N)
             kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
             Lu.append(real_part_row(np.conj(u)[:, None] * gp))
             f0.append(1.0 - np.abs(u) ** 2)
@@ -169,7 +201,9 @@ class VectorNoiseProblem(Subproblem):
         p["km"].value = -np.sum(np.abs(m_hat) ** 2, axis=-1)
         p["Lz"].value = real_part_row(np.conj(z)[..., None] * h).reshape(H * K, -1)
         p["c0"].value = c - np.abs(z) ** 2
-        p["Bi"].value = amplitude_rows(np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(2 * H * K, -1)
+        p["Bi"].value = amplitude_rows(np.sqrt(1.0 / (In * LN2))[..., None] * h).reshape(
+            2 * H * K, -1
+        )
         p["kapI"].value = -d / (In * LN2) - np.log2(In) + 1.0 / LN2
         p["Ge"].value = np.stack(Ge, axis=2).reshape(2 * H * K * n_pts, -1)  # rows (j, k, p)
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * n_pts, K)
