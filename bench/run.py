@@ -30,12 +30,12 @@ import numpy as np
 from arrival import arrival  # bench/arrival.py, beside this file
 
 from uavsec_cli.control.alternating import alternate, subproblems_for
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.disturbance import true_disturbance
 from uavsec_cli.control.flight import applied
 from uavsec_cli.control.initial import initial_iterate, shifted
 from uavsec_cli.model.rates import rates_vectors
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario import expand_cases, scenario_to_toml
 from uavsec_cli.scenario.schema import (
     Disturbance,
@@ -807,7 +807,7 @@ COMPILE = r"""
 import sys, time, tomllib, warnings
 warnings.simplefilter("ignore")
 from uavsec_cli.scenario import expand_cases, parse_scenario
-from uavsec_cli.control.case_data import case_data
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.control.alternating import alternate, subproblems_for
 from uavsec_cli.control.initial import initial_iterate
 case = expand_cases(parse_scenario(tomllib.loads(sys.argv[1])))[0]

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.model.power import propulsion_power
 from uavsec_cli.model.rates import rates_vectors
+from uavsec_cli.problem.case_data import case_data
 
 
 def stored_vectors(row, K: int, N: int) -> tuple[np.ndarray, np.ndarray]:

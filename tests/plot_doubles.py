@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from uavsec_cli import store
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.model.power import propulsion_power
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.records import CaseResult
 from uavsec_cli.scenario import Scenario, expand_cases, scenario_to_toml
 from uavsec_cli.scenario.schema import MPC, Disturbance, Limits

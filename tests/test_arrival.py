@@ -15,7 +15,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.model.power import (
@@ -27,6 +26,7 @@ from uavsec_cli.model.power import (
     propulsion_power,
     slack_bound_y,
 )
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario import expand_cases
 from uavsec_cli.scenario.schema import (
     MPC,

@@ -15,10 +15,10 @@ from uavsec_cli.control.alternating import (
     chunk_starts,
     subproblems_for,
 )
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.flight import plan_bcd
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import evaluate
+from uavsec_cli.problem.case_data import case_data
+from uavsec_cli.problem.objective import evaluate
 from uavsec_cli.scenario import expand_cases, load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ci" / "benchmarks.toml"

@@ -15,13 +15,14 @@ from bound_settings import BASE, FAST, STEPS, VARIANT
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from uavsec_cli.control.case_data import case_data, principal
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import evaluate
 from uavsec_cli.model.channel import path_gain
 from uavsec_cli.model.motion import propagate
 from uavsec_cli.model.power import power_upper_bound, propulsion_power
 from uavsec_cli.model.rates import rates_matrices
+from uavsec_cli.problem.case_data import case_data
+from uavsec_cli.problem.iterate import principal
+from uavsec_cli.problem.objective import evaluate
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from uavsec_cli.control.alternating import METHOD_CLASSES
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.initial import initial_iterate
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario.schema import Scenario
 from uavsec_cli.subproblems import compile_fix
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem

@@ -400,9 +400,10 @@ def test_new_columns_recomputed_independently(tmp_path):
 # --------------------------------------------------------------------------- per-point bounds (P >
 # 1)
 
-from uavsec_cli.control.case_data import case_data, rank_one_vector  # noqa: E402
 from uavsec_cli.control.initial import initial_iterate  # noqa: E402
 from uavsec_cli.model.rates import eve_rates_matrices  # noqa: E402
+from uavsec_cli.problem.case_data import case_data  # noqa: E402
+from uavsec_cli.problem.iterate import rank_one_vector  # noqa: E402
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem  # noqa: E402
 from uavsec_cli.subproblems.beamforming import BeamformingProblem  # noqa: E402
 from uavsec_cli.subproblems.vector_beams import VectorBeamformingProblem  # noqa: E402

@@ -422,7 +422,7 @@ def test_ctrl_c_inside_a_solve_is_not_a_solver_failure(monkeypatch, exc):
 def every_subproblem():
     """(case data, method, subproblem): P4, P5 and P6 of both methods, compiled for the tiny scenario."""
     from uavsec_cli.control.alternating import subproblems_for
-    from uavsec_cli.control.case_data import case_data
+    from uavsec_cli.problem.case_data import case_data
 
     data = case_data(load_scenario_text(scenario_text()))
     for method in ("sdp", "vector"):

@@ -20,16 +20,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from uavsec_cli.control.alternating import subproblems_for
-from uavsec_cli.control.case_data import case_data, rank1_gap, rank_one_vector
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import (
+from uavsec_cli.model.motion import propagate
+from uavsec_cli.model.rates import rates_vectors
+from uavsec_cli.problem.case_data import case_data
+from uavsec_cli.problem.iterate import rank1_gap, rank_one_vector
+from uavsec_cli.problem.objective import (
     best_per_slot,
     evaluate,
     penalized_per_slot,
     rank_penalty_terms,
 )
-from uavsec_cli.model.motion import propagate
-from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario.schema import Limits
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem

@@ -22,9 +22,9 @@ import pytest
 from oracle import recompute_slot
 from scipy.linalg import eigh
 
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.model.channel import gram
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario import expand_cases
 from uavsec_cli.scenario.schema import MPC, UAV, Eavesdropper, Limits, Scenario, User, Weights
 

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate
+from ..problem.objective import evaluate
 from ..subproblems.artificial_noise import ArtificialNoiseProblem
 from ..subproblems.base import SolveStats, Subproblem
 from ..subproblems.beamforming import BeamformingProblem
 from ..subproblems.trajectory import TrajectoryProblem
 from ..subproblems.vector_beams import VectorBeamformingProblem
 from ..subproblems.vector_noise import VectorNoiseProblem
-from .case_data import CaseData, Iterate
-from .objective import evaluate
 
 # (part, K, N, slots, distance form, reuse, method) -> a problem; (parts, ...) -> their Subproblems
 _CACHE: dict[tuple, object] = {}

@@ -6,10 +6,10 @@ import time
 import traceback
 from collections.abc import Callable
 
+from ..problem.case_data import case_data
 from ..records import CaseResult
 from ..scenario.schema import Case
 from .alternating import bcd_subproblems, subproblems_for
-from .case_data import case_data
 from .disturbance import forecast_disturbance, true_disturbance
 from .flight import fly_mpc, fly_open_loop, plan_bcd
 from .metrics import case_row, slot_rows

@@ -8,8 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate, rank1_gap, rank_one_vector
 from .alternating import Subproblems, alternate
-from .case_data import CaseData, Iterate, rank1_gap, rank_one_vector
 from .initial import initial_iterate, shifted
 
 BCD_MAX_ROUNDS = 30  # cap on BCD rounds "to convergence"

@@ -6,7 +6,8 @@ import numpy as np
 
 from ..model.motion import propagate
 from ..model.power import cruise_speed
-from .case_data import CaseData, Iterate
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate
 
 AN_SHARE = 0.05  # initial AN power, as a share of the transmit budget, when no floor is set
 BEAM_SHARE = 0.5  # initial beams use half of what the budget leaves after AN

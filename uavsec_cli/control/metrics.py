@@ -7,10 +7,10 @@ import numpy as np
 from ..model.channel import channel_rows
 from ..model.power import propulsion_power
 from ..model.rates import eve_rates_at, rates_vectors
+from ..problem.case_data import CaseData
+from ..problem.objective import rate_violation
 from ..records import STATUS_FAILED, STATUS_INFEASIBLE, STATUS_OK
-from .case_data import CaseData
 from .flight import FlownSlot
-from .objective import rate_violation
 
 FEASIBLE_TOL = 1e-6  # feasible = (max_violation <= 1e-6)
 # eve_outage: an eavesdropper rate above R_max (1 + OUTAGE_RTOL) + FEASIBLE_TOL. The robust design

@@ -23,9 +23,10 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate, principal
 from .base import (
     LN2,
     Subproblem,

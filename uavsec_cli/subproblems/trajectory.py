@@ -30,10 +30,11 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..control.case_data import CaseData, Iterate
 from ..model.motion import propagate
 from ..model.power import g_tangent_at, slack_bound_terms
 from ..model.rates import received_power
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate
 from .base import (
     ATTEMPTS_1E6,
     LN2,

@@ -52,7 +52,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..control.case_data import CaseData, Iterate, rank_one_vector
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate, rank_one_vector
 from .base import (
     LN2,
     Subproblem,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.channel import ChannelParams, channel_rows, gram, noise_power_w, steering_rows
+from ..model.channel import ChannelParams, channel_rows, noise_power_w, steering_rows
 from ..model.motion import MotionLimits
 from ..model.power import PropulsionParams, hover_power
 from ..model.regions import grid_points, protected_points, true_position
@@ -211,41 +211,4 @@ def case_data(scenario: Scenario, seed: int = 0) -> CaseData:
     )
 
 
-@dataclass
-class Iterate:
-    """One point of the alternating optimisation over a horizon of H slots.
-
-    q[j] is the position at the start of horizon slot j (q[0] is measured);
-    v[j] the velocity applied in slot j; W[j, k] and M[j] the lifted beam and
-    AN matrices transmitted in slot j.
-    """
-
-    q: np.ndarray  # (H + 1, 3) [m]
-    v: np.ndarray  # (H, 3) [m/s]
-    W: np.ndarray  # (H, K, N, N) complex [W]
-    M: np.ndarray  # (H, N, N) complex [W]
-
-    def copy(self) -> Iterate:
-        return Iterate(self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy())
-
-
-def principal(X: np.ndarray) -> tuple[np.ndarray, float]:
-    """Principal eigenvector u_1 (unit norm) and eigenvalue lambda_1 of Hermitian X (..., N, N)."""
-    vals, vecs = np.linalg.eigh(X)
-    return vecs[..., :, -1], np.maximum(vals[..., -1], 0.0)
-
-
-def rank_one_vector(X: np.ndarray) -> np.ndarray:
-    """w = sqrt(lambda_1) u_1: the vector actually transmitted for a lifted X (docs/model.md)."""
-    u, lam = principal(X)
-    return np.sqrt(lam)[..., None] * u
-
-
-def rank1_gap(X: np.ndarray) -> np.ndarray:
-    """1 - lambda_1 / Tr X (0 for a rank-one or zero matrix)."""
-    _, lam = principal(X)
-    tr = np.real(np.trace(X, axis1=-2, axis2=-1))
-    return np.where(tr > 1e-15, 1.0 - lam / np.maximum(tr, 1e-300), 0.0)
-
-
-__all__ = ["CaseData", "case_data", "Iterate", "principal", "rank_one_vector", "rank1_gap", "gram"]
+__all__ = ["CaseData", "case_data", "eavesdropper_geometry"]

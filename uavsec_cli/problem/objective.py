@@ -22,7 +22,8 @@ import numpy as np
 
 from ..model.power import propulsion_power
 from ..model.rates import rates_matrices, worst_eve_rates
-from .case_data import CaseData, Iterate
+from .case_data import CaseData
+from .iterate import Iterate
 
 
 @dataclass(frozen=True)

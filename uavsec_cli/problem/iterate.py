@@ -1,0 +1,44 @@
+"""The horizon iterate of the alternating optimisation, and the lifted matrices' principal parts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Iterate:
+    """One point of the alternating optimisation over a horizon of H slots.
+
+    q[j] is the position at the start of horizon slot j (q[0] is measured);
+    v[j] the velocity applied in slot j; W[j, k] and M[j] the lifted beam and
+    AN matrices transmitted in slot j.
+    """
+
+    q: np.ndarray  # (H + 1, 3) [m]
+    v: np.ndarray  # (H, 3) [m/s]
+    W: np.ndarray  # (H, K, N, N) complex [W]
+    M: np.ndarray  # (H, N, N) complex [W]
+
+    def copy(self) -> Iterate:
+        return Iterate(self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy())
+
+
+def principal(X: np.ndarray) -> tuple[np.ndarray, float]:
+    """Principal eigenvector u_1 (unit norm) and eigenvalue lambda_1 of Hermitian X (..., N, N)."""
+    vals, vecs = np.linalg.eigh(X)
+    return vecs[..., :, -1], np.maximum(vals[..., -1], 0.0)
+
+
+def rank_one_vector(X: np.ndarray) -> np.ndarray:
+    """w = sqrt(lambda_1) u_1: the vector actually transmitted for a lifted X (docs/model.md)."""
+    u, lam = principal(X)
+    return np.sqrt(lam)[..., None] * u
+
+
+def rank1_gap(X: np.ndarray) -> np.ndarray:
+    """1 - lambda_1 / Tr X (0 for a rank-one or zero matrix)."""
+    _, lam = principal(X)
+    tr = np.real(np.trace(X, axis1=-2, axis2=-1))
+    return np.where(tr > 1e-15, 1.0 - lam / np.maximum(tr, 1e-300), 0.0)
