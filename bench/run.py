@@ -378,16 +378,20 @@ def on_sdp_states(sc: Scenario) -> dict[str, float]:
     """
     case = expand_cases(dataclasses.replace(sc, solver=Solver(method="sdp")))[0]
     data = case_data(case.scenario)
-    d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, data.max_slots, case.seed)
+    d = true_disturbance(
+        case.scenario.disturbance, data.motion.slot_s, data.mpc.max_slots, case.seed
+    )
     problems = {m: subproblems_for(data, data.horizon_slots, True, m) for m in ("sdp", "vector")}
     q, v_prev, plan = data.start.copy(), data.v_initial.copy(), None
     total = {"sdp": 0.0, "vector": 0.0}
-    for i in range(data.max_slots):
-        if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:
+    for i in range(data.mpc.max_slots):
+        if np.linalg.norm(q - data.goal) <= data.mpc.goal_tolerance_m:
             break
         warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
         for method, problem in problems.items():
-            result = alternate(warm.copy(), data, problem, v_prev, data.inner_iterations).iterate
+            result = alternate(
+                warm.copy(), data, problem, v_prev, data.mpc.inner_iterations
+            ).iterate
             _, w, m, _ = applied(result)
             total[method] += float(
                 rates_vectors(data.user_rows(q), data.eve_row(q), w, m, data.sigma2, data.sigma_e2)[

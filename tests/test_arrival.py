@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.model.power import (
-    PropulsionParams,
     hover_power,
     induced_y,
     power_upper_bound,
@@ -39,7 +38,7 @@ from uavsec_cli.scenario.schema import (
 )
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
-PARAMS = PropulsionParams()
+PARAMS = case_data(Scenario()).propulsion  # the aircraft of Table I (the schema's defaults)
 OLD_P4 = dict(p4_slack_scale=1.0, power_bound="tangent")
 speed = st.floats(-120.0, 120.0, allow_nan=False)
 velocity = st.tuples(speed, speed, st.floats(-30.0, 30.0, allow_nan=False))

@@ -36,7 +36,7 @@ class Setup:
         d = self.data
         self.H = d.horizon_slots
         self.base = initial_iterate(d.start, d)
-        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.distance_form)
+        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.weights.distance_form)
         self.p5 = BeamformingProblem(d.K, d.N, self.H)
         self.p6 = ArtificialNoiseProblem(d.K, d.N, self.H)
 
@@ -74,7 +74,7 @@ def perturbed_iterate(s: Setup, seed: int):
             )
         it.M[j] = rng.uniform(0.2, 1.0) * it.M[j] + random_psd(rng, N, rng.uniform(0.01, 0.5))
         tot = np.real(np.trace(it.W[j], axis1=-2, axis2=-1)).sum() + np.real(np.trace(it.M[j]))
-        cap = 0.9 * d.p_tx_max_w
+        cap = 0.9 * d.limits.p_tx_max_w
         if tot > cap:
             it.W[j] *= cap / tot
             it.M[j] *= cap / tot
@@ -189,7 +189,7 @@ def test_rank_one_dc_term(setup, seed):
                 W[j, k] = Y
                 s.p5.load_point(W)
                 code = s.p5.rank_lin[j].value[k]
-                assert code == pytest.approx(d.rank1_penalty * lin, rel=1e-9, abs=1e-14)
+                assert code == pytest.approx(d.mpc.rank1_penalty * lin, rel=1e-9, abs=1e-14)
             Wn = it.W[j, k]
             assert np.real(np.trace(Wn)) - np.linalg.eigvalsh(Wn)[-1] == pytest.approx(
                 np.real(np.trace(Wn) - np.conj(u[j, k]) @ Wn @ u[j, k]), abs=1e-10
@@ -198,7 +198,7 @@ def test_rank_one_dc_term(setup, seed):
         s.p6.load_point(it.M)
         code = float(s.p6.rank_lin[j].value)
         assert code == pytest.approx(
-            d.rank1_penalty * np.linalg.eigvalsh(Mn)[-1], rel=1e-9, abs=1e-14
+            d.mpc.rank1_penalty * np.linalg.eigvalsh(Mn)[-1], rel=1e-9, abs=1e-14
         )
 
 
@@ -245,13 +245,13 @@ def test_p6_bounds_hold_and_are_tight(setup, seed, t, scale):
 def frozen_rates(d, q_steer, x, W, M):
     """R_k and C_e,k at position x [m] with path loss at x and steering frozen at q_steer."""
     hb = d.user_steering(q_steer)  # (K, N)
-    gu = path_gain(x, d.users, d.alpha_user, d.channel)  # (K,)
+    gu = path_gain(x, d.users, d.radio.alpha_user, d.channel)  # (K,)
     a = np.real(np.einsum("ka,rab,kb->kr", hb, W, np.conj(hb)))
     b = np.real(np.einsum("ka,ab,kb->k", hb, M, np.conj(hb)))
     own = np.diag(a)
     R = np.log2(1.0 + own * gu / ((a.sum(axis=1) - own + b) * gu + d.sigma2))
     gb = d.eve_steering(q_steer)
-    ge = float(path_gain(x, d.eve, d.alpha_eve, d.channel))
+    ge = float(path_gain(x, d.eve, d.radio.alpha_eve, d.channel))
     ae = np.real(np.einsum("a,kab,b->k", gb, W, np.conj(gb)))
     be = float(np.real(gb @ M @ np.conj(gb)))
     C = np.log2(1.0 + ae * ge / (be * ge + d.sigma_e2))

@@ -26,7 +26,9 @@ from uavsec_cli.model.power import (
 )
 from uavsec_cli.model.rates import rates_matrices, rates_vectors, received_power
 
-TABLE_I = PropulsionParams(weight_n=39.2, air_density=1.225, rotor_area_m2=1.0, profile_drag=0.08)
+TABLE_I = PropulsionParams(
+    weight_n=39.2, air_density=1.225, rotor_area_m2=1.0, profile_drag=0.08, descent_power="signed"
+)
 
 # ---------------------------------------------------------------- power (eq. 7, Lemma 1)
 
@@ -41,7 +43,11 @@ def test_hover_power_table_one():
 def test_hover_induced_power_zeng_xu_zhang_2019():
     """Zeng, Xu, Zhang (2019): W = 20 N, rho = 1.225, S = 0.503 m^2 -> P_i = 80.57 W."""
     params = PropulsionParams(
-        weight_n=20.0, air_density=1.225, rotor_area_m2=0.503, profile_drag=0.0
+        weight_n=20.0,
+        air_density=1.225,
+        rotor_area_m2=0.503,
+        profile_drag=0.0,
+        descent_power="signed",
     )
     assert hover_power(params) == pytest.approx(80.57, abs=0.01)
     assert params.hover_speed == pytest.approx(4.03, abs=0.01)
@@ -76,6 +82,7 @@ params_st = st.builds(
     air_density=st.floats(0.9, 1.3),
     rotor_area_m2=st.floats(0.2, 2.0),
     profile_drag=st.floats(0.0, 0.2),
+    descent_power=st.just("signed"),
 )
 
 
@@ -157,7 +164,9 @@ pos_p = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)).map(np.array)
     s=st.floats(0.1, 1.0),
 )
 def test_channel_gain_and_unit_modulus(q, p, N, alpha, g0_db, s):
-    params = ChannelParams(antennas=N, spacing_wavelengths=s, g0_db=g0_db)
+    params = ChannelParams(
+        antennas=N, spacing_wavelengths=s, array_axis=(1.0, 0.0, 0.0), g0_db=g0_db
+    )
     d = np.linalg.norm(np.array([p[0], p[1], 0.0]) - q)
     row = channel_rows(q, p, alpha, params)
     assert row.shape == (N,)
@@ -200,7 +209,9 @@ def test_steering_sign_convention_hand_example():
 
 
 def test_steering_array_axis_y():
-    params = ChannelParams(antennas=3, array_axis=(0.0, 1.0, 0.0))
+    params = ChannelParams(
+        antennas=3, spacing_wavelengths=0.5, array_axis=(0.0, 1.0, 0.0), g0_db=-60.0
+    )
     a = steering_rows(np.array([0.0, 0.0, 300.0]), np.array([0.0, 400.0]), params)
     assert a[1] == pytest.approx(np.exp(-1j * np.pi * 0.8), abs=1e-12)
 

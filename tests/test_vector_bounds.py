@@ -54,7 +54,7 @@ class Setup:
         self.data = d = case_data(scenario)
         self.H = d.horizon_slots
         self.base = initial_iterate(d.start, d)
-        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.distance_form)
+        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.weights.distance_form)
         self.p5 = {b: VectorBeamformingProblem(d.K, d.N, self.H, rate_bound=b) for b in BOUNDS}
         self.p6 = VectorNoiseProblem(d.K, d.N, self.H)
 
@@ -91,10 +91,10 @@ def perturbed_iterate(s: Setup, seed: int):
     m = rank_one_vector(it.M) * rng.uniform(0.2, 1.0, (s.H, 1)) + 0.3 * crandn(rng, s.H, d.N)
     for j in range(s.H):
         pm = np.sum(np.abs(m[j]) ** 2)
-        if pm < d.an_min_w:
-            m[j] *= np.sqrt(1.01 * d.an_min_w / pm)
+        if pm < d.limits.an_power_min_w:
+            m[j] *= np.sqrt(1.01 * d.limits.an_power_min_w / pm)
         tot = np.sum(np.abs(w[j]) ** 2) + np.sum(np.abs(m[j]) ** 2)
-        cap = 0.9 * d.p_tx_max_w
+        cap = 0.9 * d.limits.p_tx_max_w
         if tot > cap:  # shrink the beams only, keeping the AN above its floor
             w[j] *= np.sqrt(max(cap - np.sum(np.abs(m[j]) ** 2), 0.0) / np.sum(np.abs(w[j]) ** 2))
     it.W, it.M = lift(w, m)
@@ -271,7 +271,9 @@ def test_p6_vector_bounds_hold_and_are_tight(setup, seed, t, scale):
         R, C = exact(d, it.q[j], wn[j], mn[j])
         np.testing.assert_allclose(p6.rate_lb[j].value, R, rtol=1e-9, atol=1e-10)
         np.testing.assert_allclose(p6.eve_ub[j].value, C, rtol=1e-9, atol=1e-10)
-        if d.an_min_w > 0:  # the iterate is above the floor, so the tangent is taken at m^n
+        if (
+            d.limits.an_power_min_w > 0
+        ):  # the iterate is above the floor, so the tangent is taken at m^n
             assert float(p6.an_lb[j].value) == pytest.approx(np.sum(np.abs(mn[j]) ** 2), rel=1e-9)
         else:  # no floor: the constraint is switched off (0 >= 0)
             assert float(p6.an_lb[j].value) == 0.0
@@ -297,7 +299,7 @@ def test_p6_zero_an_with_a_floor_stays_feasible(setup):
     """m^n = 0 with a floor: the tangent 0 >= floor would be infeasible; the step still succeeds."""
     s, d = setup, setup.data
     floor = 0.3
-    data = dataclasses.replace(d, an_min_w=floor)
+    data = dataclasses.replace(d, limits=dataclasses.replace(d.limits, an_power_min_w=floor))
     it, wn, mn = perturbed_iterate(s, 3)
     it.W, it.M = lift(wn, np.zeros_like(mn))
     new, stats = s.p6.step(it, data)
@@ -330,7 +332,7 @@ def test_p6_vector_step_does_not_raise_phi(setup, seed):
     assert stats.ok, stats.status
     before, after = phi(it, d), phi(new, d)
     assert after <= before + 1e-6 * abs(before), (before, after)
-    assert np.all(np.real(np.einsum("jii->j", new.M)) >= d.an_min_w * (1 - 1e-6))
+    assert np.all(np.real(np.einsum("jii->j", new.M)) >= d.limits.an_power_min_w * (1 - 1e-6))
 
 
 def test_vector_steps_from_initial_iterate_do_not_raise_phi(setup):
@@ -473,7 +475,7 @@ def test_an_above_the_floor_is_lowered_when_that_pays():
     assert lowered[1:].all()  # AN the eavesdropper cannot hear: less of it pays
     np.testing.assert_allclose(tr[lowered], 0.2, rtol=1e-12)
     np.testing.assert_allclose(tr[~lowered], 0.6, rtol=1e-12)
-    no_floor = dataclasses.replace(d, an_min_w=0.0)
+    no_floor = dataclasses.replace(d, limits=dataclasses.replace(d.limits, an_power_min_w=0.0))
     assert lowered_to_floor(it, no_floor) is it
 
 

@@ -41,7 +41,7 @@ WIRETAP = Scenario(
 
 def secrecy_capacity(data, q) -> float:
     """log2 of the largest generalised eigenvalue of (I + P H/sigma^2, I + P G/sigma_e^2) at q."""
-    N, P = data.N, data.p_tx_max_w
+    N, P = data.N, data.limits.p_tx_max_w
     A = np.eye(N) + P * gram(data.user_rows(q)[0]) / data.sigma2
     B = np.eye(N) + P * gram(data.eve_row(q)) / data.sigma_e2
     return float(np.log2(eigh(A, B, eigvals_only=True)[-1]))
@@ -68,7 +68,7 @@ def test_secrecy_rate_reaches_the_miso_wiretap_capacity(flown):
         cap = secrecy_capacity(data, q)
         R, C, Rs, _, p_tx, p_an = recompute_slot(row, scenario)  # the exact rates of what was sent
         assert row["secrecy_sum_bps_hz"] == pytest.approx(float(Rs.sum()), rel=1e-9, abs=1e-12)
-        assert p_tx + p_an <= data.p_tx_max_w * (1 + 1e-6)
+        assert p_tx + p_an <= data.limits.p_tx_max_w * (1 + 1e-6)
         assert Rs[0] <= cap * (1 + 1e-6) + 1e-9, (method, row["slot"], Rs[0], cap)
         ratios.append(Rs[0] / cap)
     assert min(ratios) >= 0.9, (method, np.round(ratios, 4))
@@ -78,7 +78,7 @@ def test_capacity_formula_matches_generalised_eigenvector_beam():
     """Sanity of the oracle: beamforming along the principal generalised eigenvector attains C_s."""
     data = case_data(WIRETAP)
     q = np.array([300.0, 50.0, 650.0])
-    N, P = data.N, data.p_tx_max_w
+    N, P = data.N, data.limits.p_tx_max_w
     h, g = data.user_rows(q)[0], data.eve_row(q)
     A = np.eye(N) + P * gram(h) / data.sigma2
     B = np.eye(N) + P * gram(g) / data.sigma_e2

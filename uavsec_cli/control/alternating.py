@@ -58,15 +58,17 @@ def subproblems_for(
         data.K,
         data.N,
         slots,
-        data.distance_form,
-        data.power_bound,
+        data.weights.distance_form,
+        data.mpc.power_bound,
         descent,
         reuse,
         method,
         data.P,
     )
     shape = dict(
-        distance_form=data.distance_form, power_bound=data.power_bound, descent_power=descent
+        distance_form=data.weights.distance_form,
+        power_bound=data.mpc.power_bound,
+        descent_power=descent,
     )
     if (parts, *shape_key) in _CACHE:
         return _CACHE[(parts, *shape_key)]

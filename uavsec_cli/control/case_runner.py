@@ -22,7 +22,9 @@ def run_case(case: Case, on_slot: Callable[[int, int], None] | None = None) -> C
     # BCD flies its whole plan, which may be longer than mpc.max_slots; a longer
     # sequence from the same seed starts with the same values.
     n_slots = (
-        max(data.max_slots, case.scenario.bcd.slots) if case.method == "bcd" else data.max_slots
+        max(data.mpc.max_slots, case.scenario.bcd.slots)
+        if case.method == "bcd"
+        else data.mpc.max_slots
     )
     d = true_disturbance(case.scenario.disturbance, data.motion.slot_s, n_slots, case.seed)
     swept = dict(case.swept)

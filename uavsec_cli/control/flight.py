@@ -58,14 +58,14 @@ def fly_mpc(
     v_prev = data.v_initial.copy()
     plan: Iterate | None = None
     flown = [] if flown is None else flown
-    for i in range(data.max_slots):
-        if np.linalg.norm(q - data.goal) <= data.goal_tolerance_m:  # eps of Algorithm 1
+    for i in range(data.mpc.max_slots):
+        if np.linalg.norm(q - data.goal) <= data.mpc.goal_tolerance_m:  # eps of Algorithm 1
             break
         t0 = time.perf_counter()
         if callable(problems):
             problems = problems()
         warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
-        out = alternate(warm, data, problems, v_prev, data.inner_iterations)
+        out = alternate(warm, data, problems, v_prev, data.mpc.inner_iterations)
         plan = out.iterate
         v, w, m, gaps = applied(plan)
         flown.append(
@@ -78,7 +78,7 @@ def fly_mpc(
                 gaps=gaps,
                 step_wall_s=time.perf_counter() - t0,
                 solver_s=out.solver_s,
-                inner_iterations=data.inner_iterations,
+                inner_iterations=data.mpc.inner_iterations,
                 iterations=out.records,
                 failures=out.failures,
             )
@@ -86,7 +86,7 @@ def fly_mpc(
         q = q + v * data.motion.slot_s + disturbance[i]
         v_prev = v
         if on_slot is not None:
-            on_slot(i + 1, data.max_slots)
+            on_slot(i + 1, data.mpc.max_slots)
     return flown, q
 
 
@@ -115,7 +115,7 @@ def plan_bcd(
     it = out.iterate
     planned = []
     for j in range(slots):
-        if np.linalg.norm(it.q[j] - data.goal) <= data.goal_tolerance_m:
+        if np.linalg.norm(it.q[j] - data.goal) <= data.mpc.goal_tolerance_m:
             break
         v, w, m, gaps = applied(it, j)
         planned.append(FlownSlot(q=it.q[j].copy(), v=v, d=np.zeros(3), w=w, m=m, gaps=gaps))

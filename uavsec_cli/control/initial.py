@@ -35,7 +35,7 @@ def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.
     q (H, 3) slot-start positions -> W (H, K, N, N), M (H, N, N).
     """
     w = _matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
-    p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
+    p_beam = BEAM_SHARE * max(data.limits.p_tx_max_w - an_power, 0.0) / data.K
     w = np.sqrt(p_beam) * w
     if data.P == 1:
         m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
@@ -66,7 +66,7 @@ def initial_iterate(q0, data: CaseData, slots: int | None = None) -> Iterate:
     H = slots or data.horizon_slots
     v = straight_line_velocities(q0, data, H)
     q = propagate(q0, v, data.motion.slot_s)
-    an = max(data.an_min_w, AN_SHARE * data.p_tx_max_w)
+    an = max(data.limits.an_power_min_w, AN_SHARE * data.limits.p_tx_max_w)
     W, M = max_ratio_beams(q[:H], data, an)
     return Iterate(q=q, v=v, W=W, M=M)
 

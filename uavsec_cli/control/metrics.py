@@ -44,11 +44,11 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
     against the worst of those positions, and ``eve_outage`` when either rate
     exceeds R_max by more than OUTAGE_RTOL (relative).
     """
-    true_rows = channel_rows(q, data.eve_true, data.alpha_eve, data.channel)  # (E, N)
+    true_rows = channel_rows(q, data.eve_true, data.radio.alpha_eve, data.channel)  # (E, N)
     C_true = eve_rates_at(true_rows, w, m, data.sigma_e2)  # (E, K)
     grid = data.eve_grid().reshape(-1, 3)
     C_grid = eve_rates_at(
-        channel_rows(q, grid, data.alpha_eve, data.channel), w, m, data.sigma_e2
+        channel_rows(q, grid, data.radio.alpha_eve, data.channel), w, m, data.sigma_e2
     )  # (E G, K)
     true_worst, grid_worst = C_true.max(axis=0), C_grid.max(axis=0)  # (K,)
     rate_true, rate_worst = float(np.max(true_worst)), float(np.max(grid_worst))
@@ -59,7 +59,8 @@ def eve_exposure(q, w, m, R, data: CaseData) -> dict:
         eve_rate_worst_bps_hz=rate_worst,
         secrecy_worst_bps_hz=float(np.sum(np.maximum(0.0, R - grid_worst))),
         eve_outage=bool(
-            max(rate_true, rate_worst) > data.r_max * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL
+            max(rate_true, rate_worst)
+            > data.limits.r_max_bps_hz * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL
         ),
     )
 
@@ -80,10 +81,10 @@ def slot_rows(case_id: str, i: int, s: FlownSlot, data: CaseData) -> tuple[dict,
     p_tx = float(np.sum(np.abs(s.w) ** 2))
     p_an = float(np.sum(np.abs(s.m) ** 2))
     violations = [
-        float(np.max(np.maximum(0.0, data.r_min - R), initial=0.0)),
-        float(np.max(np.maximum(0.0, C - data.r_max), initial=0.0)),
-        p_tx + p_an - data.p_tx_max_w,
-        p_tx + p_an + p_fly - data.p_max_w,
+        float(np.max(np.maximum(0.0, data.limits.r_min_bps_hz - R), initial=0.0)),
+        float(np.max(np.maximum(0.0, C - data.limits.r_max_bps_hz), initial=0.0)),
+        p_tx + p_an - data.limits.p_tx_max_w,
+        p_tx + p_an + p_fly - data.limits.p_max_w,
         0.0,
     ]
     max_violation = max(violations)
@@ -166,7 +167,7 @@ def case_row(
         seed=seed,
         status=status,
         n_slots=n,
-        reached_goal=bool(final_distance <= data.goal_tolerance_m),
+        reached_goal=bool(final_distance <= data.mpc.goal_tolerance_m),
         final_distance_m=final_distance,
         mean_secrecy_bps_hz=mean("secrecy_sum_bps_hz"),
         mean_total_power_w=mean("p_total_w"),

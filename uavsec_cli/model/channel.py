@@ -14,10 +14,12 @@ def noise_power_w(dbm: float) -> float:
 
 @dataclass(frozen=True)
 class ChannelParams:
-    antennas: int = 4  # N
-    spacing_wavelengths: float = 0.5  # s
-    array_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)  # unit vector a
-    g0_db: float = -60.0  # reference gain at 1 m
+    """The array and the reference gain (values: the scenario's ``[uav]`` and ``[channel]``)."""
+
+    antennas: int  # N
+    spacing_wavelengths: float  # s
+    array_axis: tuple[float, float, float]  # unit vector a
+    g0_db: float  # reference gain at 1 m [dB]
 
     @property
     def g0(self) -> float:

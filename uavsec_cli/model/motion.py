@@ -9,12 +9,14 @@ import numpy as np
 
 @dataclass(frozen=True)
 class MotionLimits:
-    slot_s: float = 10.0  # t_c
-    v_max_mps: float = 120.0  # horizontal speed limit
-    u_max_mps: float = 30.0  # |v_z| limit (19c)
-    a_max_mps2: float = 8.0
-    z_min_m: float = 500.0
-    z_max_m: float = 900.0
+    """The motion limits (values: the scenario's ``[limits]``, whose keys these are)."""
+
+    slot_s: float  # t_c [s]
+    v_max_mps: float  # horizontal speed limit
+    u_max_mps: float  # |v_z| limit (19c)
+    a_max_mps2: float  # acceleration limit between slots
+    z_min_m: float  # altitude band [m]
+    z_max_m: float
 
 
 def propagate(q0, velocities, slot_s: float, disturbances=None) -> np.ndarray:

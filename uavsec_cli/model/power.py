@@ -15,11 +15,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PropulsionParams:
-    weight_n: float = 39.2  # W [N]
-    air_density: float = 1.225  # rho [kg/m^3]
-    rotor_area_m2: float = 1.0  # S [m^2]
-    profile_drag: float = 0.08  # zeta
-    descent_power: str = "signed"  # "signed": W v_z (eq. 7 as printed); "clipped": W max(0, v_z)
+    """The aircraft of eq. 7 (values: the scenario's ``[uav]``, whose keys these are)."""
+
+    weight_n: float  # W [N]
+    air_density: float  # rho [kg/m^3]
+    rotor_area_m2: float  # S [m^2]
+    profile_drag: float  # zeta
+    descent_power: str  # "signed": W v_z (eq. 7 as printed); "clipped": W max(0, v_z)
 
     @property
     def hover_speed(self) -> float:

@@ -1,12 +1,19 @@
-"""Constants of one case, derived once from its Scenario, and the horizon iterate.
+"""Constants of one case, derived once from its Scenario.
 
 Everything here is SI; the subproblems apply the numerical scaling of docs/decisions.md ("Numerics")
-(km, noise-normalised channels) themselves.
+(km, noise-normalised channels) themselves. The scenario's values are not copied
+under new names: the ``[limits]``, ``[weights]``, ``[mpc]`` and ``[channel]``
+tables are held as loaded (``data.limits.p_tx_max_w``, ``data.weights.secrecy``,
+``data.mpc.slack_penalty``, ``data.radio.alpha_user``), and what is derived
+from them (positions as arrays, noise powers in W, the model's parameter
+records, the protected eavesdropper points) is computed once by :func:`case_data`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any, TypedDict, TypeVar
 
 import numpy as np
 
@@ -14,7 +21,15 @@ from ..model.channel import ChannelParams, channel_rows, noise_power_w, steering
 from ..model.motion import MotionLimits
 from ..model.power import PropulsionParams, hover_power
 from ..model.regions import grid_points, protected_points, true_position
-from ..scenario.schema import Scenario, eavesdropper_regions, robust_design
+from ..scenario.schema import (
+    MPC,
+    Channel,
+    Limits,
+    Scenario,
+    Weights,
+    eavesdropper_regions,
+    robust_design,
+)
 
 
 @dataclass(frozen=True)
@@ -22,9 +37,8 @@ class CaseData:
     """Geometry, limits and weights of one case in SI units."""
 
     users: np.ndarray  # (K, 3) ground positions [m], z = 0
-    eve_points: (
-        np.ndarray
-    )  # (P, 3) the points the design protects [m]: per eavesdropper, centre first
+    # (P, 3) the points the design protects [m]: per eavesdropper, centre first
+    eve_points: np.ndarray
     eve_owner: np.ndarray  # (P,) which eavesdropper each protected point belongs to
     eve_estimates: np.ndarray  # (E, 3) estimated positions, the discs' centres [m]
     eve_radii: np.ndarray  # (E,) error radii [m]
@@ -33,31 +47,20 @@ class CaseData:
     start: np.ndarray  # q_A (3,) [m]
     goal: np.ndarray  # q_B (3,) [m]
     v_initial: np.ndarray  # velocity before slot 0 (3,) [m/s]
-    channel: ChannelParams
-    alpha_user: float
-    alpha_eve: float
-    sigma2: float  # user noise [W]
-    sigma_e2: float  # eavesdropper noise [W]
+    channel: ChannelParams  # the array and the reference gain
     propulsion: PropulsionParams
     motion: MotionLimits
-    p_max_w: float
-    p_tx_max_w: float
-    r_min: float
-    r_max: float
-    an_min_w: float
-    w_distance: float  # varpi_1
-    w_flight: float  # varpi_2
-    w_secrecy: float  # varpi_3
-    w_transmit: float  # varpi_4
-    distance_form: str
-    horizon_slots: int  # H = N_p + 1 slots per horizon (i' = i .. i + N_p)
-    inner_iterations: int  # tau
-    rank1_penalty: float  # delta
-    slack_penalty: float
-    p4_slack_scale: float  # P4's slack price is slack_penalty * this
-    power_bound: str  # P4's induced-power bound: "slack" | "tangent"
-    goal_tolerance_m: float
-    max_slots: int
+    sigma2: float  # user noise [W]
+    sigma_e2: float  # eavesdropper noise [W]
+    radio: Channel  # [channel] as loaded: the path-loss exponents alpha_user, alpha_eve
+    limits: Limits  # [limits] as loaded: power and rate limits, the AN floor
+    weights: Weights  # [weights] as loaded: varpi_1 .. varpi_4 and the distance form
+    mpc: MPC  # [mpc] as loaded: tau, delta, the slack prices, P4's power bound, the stop rules
+
+    @property
+    def horizon_slots(self) -> int:
+        """H = N_p + 1 slots per horizon (i' = i .. i + N_p)."""
+        return self.mpc.horizon + 1
 
     @property
     def eve(self) -> np.ndarray:
@@ -86,27 +89,27 @@ class CaseData:
     def N(self) -> int:
         return self.channel.antennas
 
-    @property
+    @cached_property
     def flight_distance(self) -> float:
         """D = |q_A - q_B| [m], floored at 1 m so start == goal stays finite."""
         return max(float(np.linalg.norm(self.start - self.goal)), 1.0)
 
-    @property
+    @cached_property
     def hover_power_w(self) -> float:
         return hover_power(self.propulsion)
 
     def user_rows(self, q) -> np.ndarray:
         """h_k^H at UAV position(s) q (..., 3) -> (..., K, N)."""
         q = np.asarray(q, dtype=float)
-        return channel_rows(q[..., None, :], self.users, self.alpha_user, self.channel)
+        return channel_rows(q[..., None, :], self.users, self.radio.alpha_user, self.channel)
 
     def eve_row(self, q) -> np.ndarray:
         """g_e^H at q (..., 3) -> (..., N) of the first protected point."""
-        return channel_rows(q, self.eve, self.alpha_eve, self.channel)
+        return channel_rows(q, self.eve, self.radio.alpha_eve, self.channel)
 
     def eve_rows(self, q) -> list[np.ndarray]:
         """g_p^H at q (..., 3) of every protected point p: a list of P arrays (..., N)."""
-        return [channel_rows(q, p, self.alpha_eve, self.channel) for p in self.eve_points]
+        return [channel_rows(q, p, self.radio.alpha_eve, self.channel) for p in self.eve_points]
 
     def eve_steerings(self, q) -> list[np.ndarray]:
         """Steering rows at q of every protected point: a list of P arrays (..., N)."""
@@ -120,7 +123,18 @@ class CaseData:
         return steering_rows(q, self.eve, self.channel)
 
 
-def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.ndarray | bool]:
+class EavesdropperGeometry(TypedDict):
+    """The eavesdroppers' fields of :class:`CaseData`."""
+
+    eve_points: np.ndarray
+    eve_owner: np.ndarray
+    eve_estimates: np.ndarray
+    eve_radii: np.ndarray
+    eve_true: np.ndarray
+    robust: bool
+
+
+def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> EavesdropperGeometry:
     """The eavesdroppers' fields of CaseData: protected points, estimates, radii, true positions.
 
     The nominal design protects the estimates; the robust one, per disc, its
@@ -144,7 +158,7 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
             for e, (r, c) in enumerate(zip(regions, estimates))
         ]
     )
-    return dict(
+    return EavesdropperGeometry(
         eve_points=np.vstack(points),
         eve_owner=np.array(owner),
         eve_estimates=estimates,
@@ -152,6 +166,20 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
         eve_true=true,
         robust=robust,
     )
+
+
+T = TypeVar("T")
+
+
+def model_params(cls: type[T], section: object, **derived: Any) -> T:
+    """One of the model's parameter records, each field taken from the scenario table's key of
+    the same name, except those given in ``derived``.
+
+    The model states no defaults: its values come from the scenario, whose
+    schema is the one place a default is written.
+    """
+    names = [f.name for f in fields(cls) if f.name not in derived]  # type: ignore[arg-type]
+    return cls(**{name: getattr(section, name) for name in names}, **derived)
 
 
 def case_data(scenario: Scenario, seed: int = 0) -> CaseData:
@@ -165,50 +193,16 @@ def case_data(scenario: Scenario, seed: int = 0) -> CaseData:
         start=np.asarray(s.uav.start_m, dtype=float),
         goal=np.asarray(s.uav.goal_m, dtype=float),
         v_initial=np.asarray(s.uav.initial_velocity_mps, dtype=float),
-        channel=ChannelParams(
-            antennas=s.uav.antennas,
-            spacing_wavelengths=s.uav.spacing_wavelengths,
-            array_axis=tuple(axis),
-            g0_db=s.channel.g0_db,
-        ),
-        alpha_user=s.channel.alpha_user,
-        alpha_eve=s.channel.alpha_eve,
+        channel=model_params(ChannelParams, s.uav, array_axis=tuple(axis), g0_db=s.channel.g0_db),
+        propulsion=model_params(PropulsionParams, s.uav),
+        motion=model_params(MotionLimits, s.limits),
         sigma2=noise_power_w(s.channel.noise_dbm),
         sigma_e2=noise_power_w(s.channel.eve_noise_dbm),
-        propulsion=PropulsionParams(
-            weight_n=s.uav.weight_n,
-            air_density=s.uav.air_density,
-            rotor_area_m2=s.uav.rotor_area_m2,
-            profile_drag=s.uav.profile_drag,
-            descent_power=s.uav.descent_power,
-        ),
-        motion=MotionLimits(
-            slot_s=s.limits.slot_s,
-            v_max_mps=s.limits.v_max_mps,
-            u_max_mps=s.limits.u_max_mps,
-            a_max_mps2=s.limits.a_max_mps2,
-            z_min_m=s.limits.z_min_m,
-            z_max_m=s.limits.z_max_m,
-        ),
-        p_max_w=s.limits.p_max_w,
-        p_tx_max_w=s.limits.p_tx_max_w,
-        r_min=s.limits.r_min_bps_hz,
-        r_max=s.limits.r_max_bps_hz,
-        an_min_w=s.limits.an_power_min_w,
-        w_distance=s.weights.distance,
-        w_flight=s.weights.flight_power,
-        w_secrecy=s.weights.secrecy,
-        w_transmit=s.weights.transmit_power,
-        distance_form=s.weights.distance_form,
-        horizon_slots=s.mpc.horizon + 1,
-        inner_iterations=s.mpc.inner_iterations,
-        rank1_penalty=s.mpc.rank1_penalty,
-        slack_penalty=s.mpc.slack_penalty,
-        p4_slack_scale=s.mpc.p4_slack_scale,
-        power_bound=s.mpc.power_bound,
-        goal_tolerance_m=s.mpc.goal_tolerance_m,
-        max_slots=s.mpc.max_slots,
+        radio=s.channel,
+        limits=s.limits,
+        weights=s.weights,
+        mpc=s.mpc,
     )
 
 
-__all__ = ["CaseData", "case_data", "eavesdropper_geometry"]
+__all__ = ["CaseData", "case_data", "eavesdropper_geometry", "model_params"]

@@ -38,12 +38,14 @@ class Evaluation:
 def distance_term(q, data: CaseData) -> np.ndarray:
     """l(q): |q - q_B|/D ("linear") or |q - q_B|^2/D^2 ("squared", eq. 19)."""
     d = np.linalg.norm(np.asarray(q) - data.goal, axis=-1) / data.flight_distance
-    return d if data.distance_form == "linear" else d**2
+    return d if data.weights.distance_form == "linear" else d**2
 
 
 def rate_violation(R, C, data: CaseData) -> np.ndarray:
     """Per-user violation of R_k >= R_min and C_e,k <= R_max, summed over the two."""
-    return np.maximum(0.0, data.r_min - R) + np.maximum(0.0, C - data.r_max)
+    return np.maximum(0.0, data.limits.r_min_bps_hz - R) + np.maximum(
+        0.0, C - data.limits.r_max_bps_hz
+    )
 
 
 def rank_penalty_terms(X: np.ndarray) -> np.ndarray:
@@ -62,9 +64,9 @@ def _slot_terms(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray, np
         C = np.maximum(C, worst_eve_rates(rows[1:], it.W, it.M, data.sigma_e2))
     p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
     common = (
-        data.w_distance * distance_term(it.q[1:], data)
-        + data.w_flight * propulsion_power(it.v, data.propulsion) / data.hover_power_w
-        + data.w_transmit * p_tx / data.p_tx_max_w
+        data.weights.distance * distance_term(it.q[1:], data)
+        + data.weights.flight_power * propulsion_power(it.v, data.propulsion) / data.hover_power_w
+        + data.weights.transmit_power * p_tx / data.limits.p_tx_max_w
     )
     return R, C, common
 
@@ -72,11 +74,11 @@ def _slot_terms(it: Iterate, data: CaseData) -> tuple[np.ndarray, np.ndarray, np
 def evaluate(it: Iterate, data: CaseData) -> Evaluation:
     """J, the violation and Phi of a horizon iterate, under the exact model."""
     R, C, common = _slot_terms(it, data)
-    objective = float(np.sum(common) - data.w_secrecy * np.sum(np.maximum(0.0, R - C)))
-    j_signed = float(np.sum(common) - data.w_secrecy * np.sum(R - C))
+    objective = float(np.sum(common) - data.weights.secrecy * np.sum(np.maximum(0.0, R - C)))
+    j_signed = float(np.sum(common) - data.weights.secrecy * np.sum(R - C))
     violation = float(np.sum(rate_violation(R, C, data)))
     rank = float(np.sum(rank_penalty_terms(it.W)) + np.sum(rank_penalty_terms(it.M)))
-    penalized = j_signed + data.slack_penalty * violation + data.rank1_penalty * rank
+    penalized = j_signed + data.mpc.slack_penalty * violation + data.mpc.rank1_penalty * rank
     return Evaluation(objective, violation, penalized, R, C)
 
 
@@ -90,9 +92,9 @@ def penalized_per_slot(it: Iterate, data: CaseData) -> np.ndarray:
     rank = np.sum(rank_penalty_terms(it.W), axis=-1) + rank_penalty_terms(it.M)
     return (
         common
-        - data.w_secrecy * np.sum(R - C, axis=-1)
-        + data.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1)
-        + data.rank1_penalty * rank
+        - data.weights.secrecy * np.sum(R - C, axis=-1)
+        + data.mpc.slack_penalty * np.sum(rate_violation(R, C, data), axis=-1)
+        + data.mpc.rank1_penalty * rank
     )
 
 

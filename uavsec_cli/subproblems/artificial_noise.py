@@ -119,7 +119,7 @@ class ArtificialNoiseProblem(Subproblem):
             invE.append(1.0 / (En * LN2))
             kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
         u, _ = principal(it.M)  # (H, N)
-        U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
+        U = data.mpc.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
         p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
             H * (self.K + P), -1
         )
@@ -130,9 +130,11 @@ class ArtificialNoiseProblem(Subproblem):
         p["invE"].value = np.stack(invE, axis=1).reshape(H * P, self.K)
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, self.K)
         tr_W = np.real(np.einsum("jkii->j", it.W))
-        p["budget"].value = np.maximum(data.an_min_w, transmit_budget(it, data) - tr_W)
-        p["an_min"].value = data.an_min_w
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["budget"].value = np.maximum(data.limits.an_power_min_w, transmit_budget(it, data) - tr_W)
+        p["an_min"].value = data.limits.an_power_min_w
+        p["w_tx"].value = (
+            data.weights.transmit_power / data.limits.p_tx_max_w + data.mpc.rank1_penalty
+        )
         set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:

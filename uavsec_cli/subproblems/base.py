@@ -263,10 +263,10 @@ def set_elastic_rate_parameters(p: dict, data, slack_scale: float = 1.0) -> None
     re-pointing the beams) as a full violation, and hold the UAV short of the
     goal. A scale of 1 is the paper's single price.
     """
-    p["w_sec"].value = data.w_secrecy
-    p["slack"].value = data.slack_penalty * slack_scale
-    p["r_min"].value = data.r_min
-    p["r_max"].value = data.r_max
+    p["w_sec"].value = data.weights.secrecy
+    p["slack"].value = data.mpc.slack_penalty * slack_scale
+    p["r_min"].value = data.limits.r_min_bps_hz
+    p["r_max"].value = data.limits.r_max_bps_hz
 
 
 class Subproblem:

@@ -44,7 +44,7 @@ from .base import (
 def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
     """Per-slot cap on beams + AN [W]: min(p_tx_max, P_max - P(v_j)) (19f and the budget)."""
     fly = propulsion_power(it.v, data.propulsion)
-    return np.maximum(0.0, np.minimum(data.p_tx_max_w, data.p_max_w - fly))
+    return np.maximum(0.0, np.minimum(data.limits.p_tx_max_w, data.limits.p_max_w - fly))
 
 
 def normalised_channels(it: Iterate, data: CaseData) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -146,7 +146,7 @@ class BeamformingProblem(Subproblem):
                 - np.log2(f + 1.0)[:, None]
             )
         u, _ = principal(it.W)  # (H, K, N)
-        U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
+        U = data.mpc.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
         p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
             H * (K + P), -1
         )
@@ -158,7 +158,9 @@ class BeamformingProblem(Subproblem):
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["w_tx"].value = (
+            data.weights.transmit_power / data.limits.p_tx_max_w + data.mpc.rank1_penalty
+        )
         set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:

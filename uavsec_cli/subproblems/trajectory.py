@@ -262,11 +262,13 @@ class TrajectoryProblem(Subproblem):
         p["c_climb"].value = data.propulsion.weight_n * SPEED / P_h
         p["c_drag"].value = data.propulsion.drag_coeff * SPEED**3 / P_h
         p_tx = np.real(np.einsum("jkii->j", it.W)) + np.real(np.einsum("jii->j", it.M))
-        p["fly_cap"].value = (data.p_max_w - p_tx) / P_h
+        p["fly_cap"].value = (data.limits.p_max_w - p_tx) / P_h
         D = data.flight_distance / KM
-        p["w_dist"].value = data.w_distance / (D**2 if data.distance_form == "squared" else D)
-        p["w_fly"].value = data.w_flight
-        set_elastic_rate_parameters(p, data, slack_scale=data.p4_slack_scale)
+        p["w_dist"].value = data.weights.distance / (
+            D**2 if data.weights.distance_form == "squared" else D
+        )
+        p["w_fly"].value = data.weights.flight_power
+        set_elastic_rate_parameters(p, data, slack_scale=data.mpc.p4_slack_scale)
         if H > 1:
             self._set_rates(it, data)
 
@@ -283,11 +285,13 @@ class TrajectoryProblem(Subproblem):
         b = np.maximum(received_power(hb, M[:, None]), 0.0)
         A = a.sum(axis=2) + b
         B = A - np.einsum("jkk->jk", a)
-        gamma_u = data.channel.g0 * KM ** (-data.alpha_user) / data.sigma2
-        ln_gamma_u = np.log(data.channel.g0) - data.alpha_user * np.log(KM) - np.log(data.sigma2)
+        gamma_u = data.channel.g0 * KM ** (-data.radio.alpha_user) / data.sigma2
+        ln_gamma_u = (
+            np.log(data.channel.g0) - data.radio.alpha_user * np.log(KM) - np.log(data.sigma2)
+        )
         # Floored like the model's distance, so an iterate on a ground node keeps finite tangents.
         u_n = np.maximum(np.sum((xn[:, None, :] - users[None]) ** 2, axis=-1), U_FLOOR)  # (S, K)
-        fA, dA = _f(A, gamma_u, u_n, data.alpha_user, ln_gamma_u)
+        fA, dA = _f(A, gamma_u, u_n, data.radio.alpha_user, ln_gamma_u)
         slope = -dA
         p["slope_u"].value = slope
         p["lin_u"].value = (2.0 * slope[..., None] * users[None]).reshape(-1, 3)
@@ -296,19 +300,21 @@ class TrajectoryProblem(Subproblem):
         Lc = 2.0 * (xn[:, None, :] - users[None])
         p["Lc_u"].value = Lc.reshape(-1, 3)
         p["L0_u"].value = u_n - np.sum(Lc * xn[:, None, :], axis=-1)
-        p["half_a_u"].value = data.alpha_user / 2.0
-        p["half_a_e"].value = data.alpha_eve / 2.0
+        p["half_a_u"].value = data.radio.alpha_user / 2.0
+        p["half_a_e"].value = data.radio.alpha_eve / 2.0
         # Eavesdropper, per protected point: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M
         # gbar.
-        gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
-        ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
+        gamma_e = data.channel.g0 * KM ** (-data.radio.alpha_eve) / data.sigma_e2
+        ln_gamma_e = (
+            np.log(data.channel.g0) - data.radio.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
+        )
         rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
         for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
             eve = point / KM
             ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
             be = np.maximum(received_power(gb, M), 0.0)
             ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
-            fB, dB = _f(be, gamma_e, ue_n, data.alpha_eve, ln_gamma_e)
+            fB, dB = _f(be, gamma_e, ue_n, data.radio.alpha_eve, ln_gamma_e)
             slope_e = -dB
             Lce = 2.0 * (xn - eve)
             rows["slope_e"].append(slope_e)

@@ -234,7 +234,7 @@ class VectorBeamformingProblem(Subproblem):
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w
+        p["w_tx"].value = data.weights.transmit_power / data.limits.p_tx_max_w
         set_elastic_rate_parameters(p, data)
 
     def beams(self) -> np.ndarray:

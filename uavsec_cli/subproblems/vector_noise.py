@@ -86,10 +86,14 @@ def floor_expansion_point(m: np.ndarray, g: np.ndarray, an_min: float) -> np.nda
 
 def lowered_to_floor(it: Iterate, data: CaseData) -> Iterate:
     """``it`` with each slot's AN above the floor scaled down to it, where that lowers the slot's Phi."""
-    if data.an_min_w <= 0.0:
+    if data.limits.an_power_min_w <= 0.0:
         return it
     tr = np.real(np.einsum("jii->j", it.M))
-    scale = np.where(tr > data.an_min_w, data.an_min_w / np.where(tr > 0.0, tr, 1.0), 1.0)
+    scale = np.where(
+        tr > data.limits.an_power_min_w,
+        data.limits.an_power_min_w / np.where(tr > 0.0, tr, 1.0),
+        1.0,
+    )
     return best_per_slot(it, data, "M", [it.M * scale[:, None, None]])
 
 
@@ -195,7 +199,7 @@ class VectorNoiseProblem(Subproblem):
             kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
             Lu.append(real_part_row(np.conj(u)[:, None] * gp))
             f0.append(1.0 - np.abs(u) ** 2)
-        an_min = data.an_min_w
+        an_min = data.limits.an_power_min_w
         floor = an_min > 0.0  # without a floor its tangent is switched off: 0 >= 0
         m_hat = floor_expansion_point(m, g, an_min) if floor else np.zeros_like(m)
         p["cm"].value = stack_real(m_hat)
@@ -213,7 +217,7 @@ class VectorNoiseProblem(Subproblem):
         tr_W = np.real(np.einsum("jkii->j", it.W))
         p["budget"].value = np.maximum(an_min, transmit_budget(it, data) - tr_W)
         p["an_min"].value = an_min
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w
+        p["w_tx"].value = data.weights.transmit_power / data.limits.p_tx_max_w
         set_elastic_rate_parameters(p, data)
 
     def step(self, it, data):
