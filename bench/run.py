@@ -34,6 +34,7 @@ from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.disturbance import true_disturbance
 from uavsec_cli.control.flight import applied
 from uavsec_cli.control.initial import initial_iterate, shifted
+from uavsec_cli.model.motion import next_position
 from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario import expand_cases, scenario_to_toml
@@ -382,16 +383,14 @@ def on_sdp_states(sc: Scenario) -> dict[str, float]:
         case.scenario.disturbance, data.motion.slot_s, data.mpc.max_slots, case.seed
     )
     problems = {m: subproblems_for(data, data.horizon_slots, True, m) for m in ("sdp", "vector")}
-    q, v_prev, plan = data.start.copy(), data.v_initial.copy(), None
+    q, plan = data.start.copy(), None
     total = {"sdp": 0.0, "vector": 0.0}
     for i in range(data.mpc.max_slots):
         if np.linalg.norm(q - data.goal) <= data.mpc.goal_tolerance_m:
             break
         warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
         for method, problem in problems.items():
-            result = alternate(
-                warm.copy(), data, problem, v_prev, data.mpc.inner_iterations
-            ).iterate
+            result = alternate(warm.copy(), data, problem, data.mpc.inner_iterations).iterate
             _, w, m, _ = applied(result)
             total[method] += float(
                 rates_vectors(data.user_rows(q), data.eve_row(q), w, m, data.sigma2, data.sigma_e2)[
@@ -400,7 +399,7 @@ def on_sdp_states(sc: Scenario) -> dict[str, float]:
             )
             if method == "sdp":
                 plan = result
-        q, v_prev = q + plan.v[0] * data.motion.slot_s + d[i], plan.v[0].copy()
+        q = next_position(q, plan.v[0], data.motion.slot_s, d[i])
     return total
 
 
@@ -811,15 +810,20 @@ COMPILE = r"""
 import sys, time, tomllib, warnings
 warnings.simplefilter("ignore")
 from uavsec_cli.scenario import expand_cases, parse_scenario
-from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.control.alternating import alternate, subproblems_for
 from uavsec_cli.control.initial import initial_iterate
+try:  # the layout since issue 15: v_prev is part of the iterate
+    from uavsec_cli.problem.case_data import case_data
+    def once(it, data, problems): alternate(it, data, problems, 1)
+except ImportError:  # a revision from before it
+    from uavsec_cli.control.case_data import case_data
+    def once(it, data, problems): alternate(it, data, problems, data.v_initial, 1)
 case = expand_cases(parse_scenario(tomllib.loads(sys.argv[1])))[0]
 data = case_data(case.scenario)
 problems = subproblems_for(data, data.horizon_slots, True, "sdp")
 it = initial_iterate(data.start, data)
-t0 = time.perf_counter(); alternate(it, data, problems, data.v_initial, 1); t1 = time.perf_counter()
-alternate(it, data, problems, data.v_initial, 1); t2 = time.perf_counter()
+t0 = time.perf_counter(); once(it, data, problems); t1 = time.perf_counter()
+once(it, data, problems); t2 = time.perf_counter()
 print((t1 - t0) - (t2 - t1))
 """
 

@@ -111,7 +111,6 @@ def test_p4_slack_parameters_match_the_numpy_bound(descent):
     rng = np.random.default_rng(4)
     it = initial_iterate(d.start, d)
     it.v = it.v + rng.uniform(-25.0, 25.0, it.v.shape)  # expansion points in every direction
-    p4.v_prev = d.v_initial
     p4._set(it, d)
     p = p4.par
     v = rng.uniform(-40.0, 40.0, it.v.shape)

@@ -291,7 +291,6 @@ def test_p4_bounds_hold_and_are_tight(setup, seed, radius):
     s, d = setup, setup.data
     S = s.H - 1
     it = perturbed_iterate(s, seed)
-    s.p4.v_prev = d.v_initial
     s.p4._set(it, d)
     rng = np.random.default_rng(seed + 3)
     xn = it.q[1 : S + 1] / KM
@@ -354,7 +353,7 @@ def test_round_p4_p5_p6_lowers_phi(setup):
     s, d = setup, setup.data
     it = s.base.copy()
     start = phi(it, d)
-    it, st4 = s.p4.step(it, d, v_prev=d.v_initial)
+    it, st4 = s.p4.step(it, d)
     assert st4.ok, st4.status
     it, st5 = s.p5.step(it, d)
     assert st5.ok, st5.status
@@ -369,7 +368,6 @@ def test_p4_fly_epigraph_parameters_match_power_upper_bound(setup, seed):
     """With tau at its largest value g0 + g1.v_h, P4's fly term (times P_hover) is model.power.power_upper_bound."""
     s, d = setup, setup.data
     it = perturbed_iterate(s, seed)
-    s.p4.v_prev = d.v_initial
     s.p4._set(it, d)
     p = s.p4.par
     rng = np.random.default_rng(seed + 4)

@@ -31,7 +31,6 @@ def _data():
 def _compiled(cls, data, it):
     """(A, b, c) of a freshly built problem, parameters set from ``it``."""
     problem = cls(data.K, data.N, SLOTS)
-    problem.v_prev = data.v_initial
     problem._set(it, data)
     compiled, _, _ = problem.problem.get_problem_data(cp.CLARABEL)
     return compiled["A"].toarray(), compiled["b"], compiled["c"]

@@ -437,7 +437,6 @@ def test_the_clarabel_attempt_matches_cvxpys_own_solve():
 
     opts = base.ATTEMPTS[0][1]
     for data, method, sub in every_subproblem():
-        sub.v_prev = data.v_initial
         sub._set(initial_iterate(data.start, data), data)
         solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
         ours = {v.id: v.value for v in sub.problem.variables()}
@@ -496,7 +495,6 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
 
     real = base.solve_attempt
     for data, method, sub in every_subproblem():
-        kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
         for var in sub.problem.variables():
 
             def solve(*args, _var=var):
@@ -507,10 +505,10 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
 
             monkeypatch.setattr(base, "solve_attempt", solve)
             it = initial_iterate(data.start, data)
-            new, stats = sub.step(it, data, **kwargs)
+            new, stats = sub.step(it, data)
             assert not stats.ok and new is it, (method, sub.stage, var.name())
         monkeypatch.setattr(base, "solve_attempt", real)
-        _, stats = sub.step(initial_iterate(data.start, data), data, **kwargs)
+        _, stats = sub.step(initial_iterate(data.start, data), data)
         assert stats.ok, (method, sub.stage, stats.status)  # the NaN left nothing behind
 
 

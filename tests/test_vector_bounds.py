@@ -348,7 +348,7 @@ def test_vector_round_p4_p5_p6_lowers_phi(setup):
     s, d = setup, setup.data
     it = s.base.copy()
     start = phi(it, d)
-    it, st4 = s.p4.step(it, d, v_prev=d.v_initial)
+    it, st4 = s.p4.step(it, d)
     assert st4.ok, st4.status
     for prob in (s.p5["log_sinr"], s.p6):
         it, stats = prob.step(it, d)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from ..problem.case_data import CaseData
 from ..problem.iterate import Iterate
@@ -14,11 +16,21 @@ from ..subproblems.trajectory import TrajectoryProblem
 from ..subproblems.vector_beams import VectorBeamformingProblem
 from ..subproblems.vector_noise import VectorNoiseProblem
 
+
+class Stage(Protocol):
+    """One stage of the alternation: a subproblem, or one solved a chunk of slots at a time."""
+
+    stage: str  # "P4" | "P5" | "P6", the iterations table's name for it
+
+    def step(self, it: Iterate, data: CaseData) -> tuple[Iterate, SolveStats]: ...
+
+
 # (part, K, N, slots, distance form, reuse, method) -> a problem; (parts, ...) -> their Subproblems
-_CACHE: dict[tuple, object] = {}
+_PROBLEMS: dict[tuple, Subproblem] = {}
+_SETS: dict[tuple, Subproblems] = {}
 
 # [solver] method -> (P5, P6) classes; P4 (trajectory) is shared by both.
-METHOD_CLASSES = {
+METHOD_CLASSES: dict[str, tuple[type[Subproblem], type[Subproblem]]] = {
     "sdp": (BeamformingProblem, ArtificialNoiseProblem),  # the paper: SDPs in lifted W, M
     "vector": (VectorBeamformingProblem, VectorNoiseProblem),  # SCA in w_k, m directly
 }
@@ -26,11 +38,22 @@ METHOD_CLASSES = {
 
 @dataclass
 class Subproblems:
-    """The three compiled problems of one shape (K, N, H, P4's forms, protected points) and method."""
+    """The three compiled problems of one shape (K, N, H, P4's forms, protected points) and method.
 
-    trajectory: TrajectoryProblem | None
-    beamforming: Subproblem | SlotChunks | None
-    noise: Subproblem | SlotChunks | None
+    A part that was not asked for (:func:`subproblems_for`'s ``parts``) is None.
+    """
+
+    trajectory: Stage | None
+    beamforming: Stage | None
+    noise: Stage | None
+
+    def stages(self) -> tuple[Stage, Stage, Stage]:
+        """P4, P5.2, P6.1 in the order Algorithm 1 solves them."""
+        parts = (self.trajectory, self.beamforming, self.noise)
+        missing = [name for name, part in zip(PARTS, parts) if part is None]
+        if missing:
+            raise ValueError(f"the alternation needs every subproblem; not built: {missing}")
+        return parts  # type: ignore[return-value]  (none is None, checked above)
 
 
 PARTS = ("trajectory", "beamforming", "noise")
@@ -70,10 +93,10 @@ def subproblems_for(
         power_bound=data.mpc.power_bound,
         descent_power=descent,
     )
-    if (parts, *shape_key) in _CACHE:
-        return _CACHE[(parts, *shape_key)]
+    if (parts, *shape_key) in _SETS:
+        return _SETS[(parts, *shape_key)]
     beams, noise = METHOD_CLASSES[method]
-    builders = {
+    builders: dict[str, Callable[[], Subproblem]] = {
         # points: the eavesdropper positions each eavesdropper-rate bound is written for
         "trajectory": lambda: TrajectoryProblem(
             data.K, data.N, slots, reuse=reuse, points=data.P, **shape
@@ -84,11 +107,11 @@ def subproblems_for(
     built = {}
     for part in parts:
         key = (part, *shape_key)
-        if key not in _CACHE:
-            _CACHE[key] = builders[part]()
-        built[part] = _CACHE[key]
-    _CACHE[(parts, *shape_key)] = Subproblems(*(built.get(part) for part in PARTS))
-    return _CACHE[(parts, *shape_key)]
+        if key not in _PROBLEMS:
+            _PROBLEMS[key] = builders[part]()
+        built[part] = _PROBLEMS[key]
+    _SETS[(parts, *shape_key)] = Subproblems(*(built.get(part) for part in PARTS))
+    return _SETS[(parts, *shape_key)]
 
 
 # BCD's P5.2 / P6.1 are solved this many slots at a time: the horizon of the
@@ -133,12 +156,12 @@ class SlotChunks:
         """Solve every chunk from ``it``; return the merged iterate and the summed statistics."""
         new, H = it.copy(), self.inner.H
         solver_s = wall_s = 0.0
-        statuses, ok = [], True
+        statuses: list[tuple[int, int, str]] = []
+        ok = True
         done = 0  # slots before this are solved
         for a in self.starts:
             b = a + H
-            part = Iterate(q=it.q[a : b + 1], v=it.v[a:b], W=it.W[a:b], M=it.M[a:b])
-            out, stats = self.inner.step(part, data)
+            out, stats = self.inner.step(it.slots(a, b), data)
             new.W[done:b], new.M[done:b] = out.W[done - a :], out.M[done - a :]
             done = b
             solver_s, wall_s, ok = solver_s + stats.solver_s, wall_s + stats.wall_s, ok and stats.ok
@@ -159,11 +182,9 @@ def bcd_subproblems(
     chunk = min(BCD_CHUNK, slots)
     joint_p4 = subproblems_for(data, slots, reuse, method, parts=("trajectory",))
     chunked = subproblems_for(data, chunk, reuse, method, parts=("beamforming", "noise"))
-    return Subproblems(
-        joint_p4.trajectory,
-        SlotChunks(chunked.beamforming, slots),
-        SlotChunks(chunked.noise, slots),
-    )
+    beams, noise = chunked.beamforming, chunked.noise
+    assert isinstance(beams, Subproblem) and isinstance(noise, Subproblem)  # built just above
+    return Subproblems(joint_p4.trajectory, SlotChunks(beams, slots), SlotChunks(noise, slots))
 
 
 @dataclass
@@ -195,7 +216,6 @@ def alternate(
     it: Iterate,
     data: CaseData,
     problems: Subproblems,
-    v_prev,
     rounds: int,
     converge_tol: float | None = None,
 ) -> Outcome:
@@ -206,20 +226,14 @@ def alternate(
     """
     out = Outcome(iterate=it, records=[_record("init", 0, it, data, 0.0, "")])
     last_phi = out.records[0]["penalized_objective"]
+    stages = problems.stages()
     for n in range(1, rounds + 1):
-        for problem, stage in (
-            (problems.trajectory, "P4"),
-            (problems.beamforming, "P5"),
-            (problems.noise, "P6"),
-        ):
-            if stage == "P4":
-                it, stats = problem.step(it, data, v_prev=v_prev)
-            else:
-                it, stats = problem.step(it, data)
+        for problem in stages:
+            it, stats = problem.step(it, data)
             out.solver_s += stats.solver_s
             if not stats.ok:
-                out.failures.append(f"{stage}@{n}: {stats.status}")
-            out.records.append(_record(stage, n, it, data, stats.solver_s, stats.status))
+                out.failures.append(f"{problem.stage}@{n}: {stats.status}")
+            out.records.append(_record(problem.stage, n, it, data, stats.solver_s, stats.status))
         phi = out.records[-1]["penalized_objective"]
         if converge_tol is not None and last_phi - phi <= converge_tol * max(abs(last_phi), 1e-9):
             break

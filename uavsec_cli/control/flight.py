@@ -55,7 +55,6 @@ def fly_mpc(
     first slot that needs them, so a case that starts at its goal builds none.
     """
     q = data.start.copy()
-    v_prev = data.v_initial.copy()
     plan: Iterate | None = None
     flown = [] if flown is None else flown
     for i in range(data.mpc.max_slots):
@@ -65,7 +64,7 @@ def fly_mpc(
         if callable(problems):
             problems = problems()
         warm = initial_iterate(q, data) if plan is None else shifted(plan, q, data)
-        out = alternate(warm, data, problems, v_prev, data.mpc.inner_iterations)
+        out = alternate(warm, data, problems, data.mpc.inner_iterations)
         plan = out.iterate
         v, w, m, gaps = applied(plan)
         flown.append(
@@ -84,7 +83,6 @@ def fly_mpc(
             )
         )
         q = q + v * data.motion.slot_s + disturbance[i]
-        v_prev = v
         if on_slot is not None:
             on_slot(i + 1, data.mpc.max_slots)
     return flown, q
@@ -108,7 +106,6 @@ def plan_bcd(
         initial_iterate(data.start, data, slots),
         data,
         problems,
-        data.v_initial,
         max_rounds,
         converge_tol=BCD_CONVERGENCE,
     )

@@ -62,21 +62,25 @@ def _matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:
 
 
 def initial_iterate(q0, data: CaseData, slots: int | None = None) -> Iterate:
-    """Straight line at cruise speed, maximum-ratio beams, AN toward the eavesdropper."""
+    """Straight line at cruise speed, maximum-ratio beams, AN toward the eavesdropper.
+
+    It is the first plan of a flight, so the velocity before it is the case's v(-1).
+    """
     H = slots or data.horizon_slots
     v = straight_line_velocities(q0, data, H)
     q = propagate(q0, v, data.motion.slot_s)
     an = max(data.limits.an_power_min_w, AN_SHARE * data.limits.p_tx_max_w)
     W, M = max_ratio_beams(q[:H], data, an)
-    return Iterate(q=q, v=v, W=W, M=M)
+    return Iterate(q=q, v=v, W=W, M=M, v_prev=data.v_initial.copy())
 
 
 def shifted(prev: Iterate, q0, data: CaseData) -> Iterate:
     """Warm start: the previous horizon shifted by one slot, the last slot repeated.
 
-    Positions are re-propagated from the measured q0, so a disturbance is seen.
+    Positions are re-propagated from the measured q0, so a disturbance is seen;
+    the velocity before the new horizon is the one just applied, ``prev.v[0]``.
     """
     v = np.vstack([prev.v[1:], prev.v[-1:]])
     W = np.concatenate([prev.W[1:], prev.W[-1:]])
     M = np.concatenate([prev.M[1:], prev.M[-1:]])
-    return Iterate(q=propagate(q0, v, data.motion.slot_s), v=v, W=W, M=M)
+    return Iterate(q=propagate(q0, v, data.motion.slot_s), v=v, W=W, M=M, v_prev=prev.v[0].copy())

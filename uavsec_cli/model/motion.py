@@ -19,6 +19,15 @@ class MotionLimits:
     z_max_m: float
 
 
+def next_position(q, v, slot_s: float, d) -> np.ndarray:
+    """q(i+1) = q(i) + v(i) t_c + d(i) (eq. 2): where one flown slot ends [m].
+
+    The flight advances by this, slot by slot; :func:`propagate` gives a
+    horizon's planned positions at once (summed, so it may differ in the last bit).
+    """
+    return np.asarray(q, dtype=float) + np.asarray(v, dtype=float) * slot_s + d
+
+
 def propagate(q0, velocities, slot_s: float, disturbances=None) -> np.ndarray:
     """Positions q(0..n) from q(0) and v(0..n-1): q(i+1) = q(i) + v(i) t_c + d(i)."""
     v = np.asarray(velocities, dtype=float).reshape(-1, 3)

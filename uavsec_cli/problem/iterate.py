@@ -13,16 +13,29 @@ class Iterate:
 
     q[j] is the position at the start of horizon slot j (q[0] is measured);
     v[j] the velocity applied in slot j; W[j, k] and M[j] the lifted beam and
-    AN matrices transmitted in slot j.
+    AN matrices transmitted in slot j; v_prev the velocity applied in the slot
+    before the horizon, which the acceleration limit of slot 0 (19d) is
+    measured against. A subproblem's step needs nothing else but the case's constants.
     """
 
     q: np.ndarray  # (H + 1, 3) [m]
     v: np.ndarray  # (H, 3) [m/s]
     W: np.ndarray  # (H, K, N, N) complex [W]
     M: np.ndarray  # (H, N, N) complex [W]
+    v_prev: np.ndarray  # (3,) [m/s], fixed: no subproblem changes it
 
     def copy(self) -> Iterate:
-        return Iterate(self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy())
+        return Iterate(
+            self.q.copy(), self.v.copy(), self.W.copy(), self.M.copy(), self.v_prev.copy()
+        )
+
+    def slots(self, a: int, b: int) -> Iterate:
+        """Horizon slots a .. b-1 as an iterate of their own (views, not copies).
+
+        Its v_prev is the velocity of slot a - 1 (``v_prev`` itself for a = 0).
+        """
+        before = self.v[a - 1] if a > 0 else self.v_prev
+        return Iterate(self.q[a : b + 1], self.v[a:b], self.W[a:b], self.M[a:b], before)
 
 
 def principal(X: np.ndarray) -> tuple[np.ndarray, float]:

@@ -239,7 +239,7 @@ class TrajectoryProblem(Subproblem):
         P_h = data.hover_power_w
         p["q0"].value = it.q[0] / KM
         p["goal"].value = data.goal / KM
-        p["v_prev"].value = self.v_prev / SPEED
+        p["v_prev"].value = np.asarray(it.v_prev, dtype=float) / SPEED  # 19d
         p["tc"].value = m.slot_s * SPEED / KM
         p["v_max"].value = m.v_max_mps / SPEED
         p["u_max"].value = m.u_max_mps / SPEED
@@ -326,11 +326,6 @@ class TrajectoryProblem(Subproblem):
         for name, per_point in rows.items():  # row j P + e
             stacked = np.stack(per_point, axis=1)
             p[name].value = stacked.reshape((S * self.P,) + stacked.shape[2:])
-
-    def step(self, it: Iterate, data: CaseData, v_prev=None):
-        """As Subproblem.step, with the velocity applied before the horizon (19d)."""
-        self.v_prev = np.asarray(v_prev if v_prev is not None else data.v_initial, dtype=float)
-        return super().step(it, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
         new = it.copy()
