@@ -672,7 +672,7 @@ def bcd_scaling(out: list[str], before: str | None, quick: bool) -> None:
         "Before: P4, P5.2 and P6.1 compiled jointly over all slots; cvxpy's cone "
         "restructuring grew cubically with the slots (at 40 slots the revision before "
         "was run under a 6 GB address-space cap). Now: the one-pass restructuring "
-        "(uavsec_cli/subproblems/compile_fix.py), and P5.2/P6.1 solved 6 slots at a time "
+        "(uavsec_cli/subproblems/fast_path.py), and P5.2/P6.1 solved 6 slots at a time "
         "with one compiled problem. Phi is the last round's penalized objective of the "
         f"plan (a nonconvex alternation: equal to solver tolerance over the first rounds, "
         f"it may drift by a fraction of a percent over 20+ rounds). Times: {load_note()}.\n"

@@ -431,29 +431,6 @@ def every_subproblem():
             yield data, method, sub
 
 
-def test_the_clarabel_attempt_matches_cvxpys_own_solve():
-    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve."""
-    from uavsec_cli.control.initial import initial_iterate
-
-    opts = base.ATTEMPTS[0][1]
-    for data, method, sub in every_subproblem():
-        sub._set(initial_iterate(data.start, data), data)
-        solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
-        ours = {v.id: v.value for v in sub.problem.variables()}
-        status, value = sub.problem.status, sub.problem.value
-        sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
-        assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
-        assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
-        for v in sub.problem.variables():
-            np.testing.assert_allclose(
-                ours[v.id],
-                v.value,
-                rtol=1e-9,
-                atol=1e-12,
-                err_msg=f"{method} {sub.stage} {v.name()}",
-            )
-
-
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 @pytest.mark.parametrize("which", [0, 1])
 def test_a_non_finite_value_in_any_variable_fails_every_attempt(monkeypatch, bad, which):

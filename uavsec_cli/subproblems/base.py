@@ -13,12 +13,8 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from cvxpy.reductions.cvx_attr2constr import CvxAttr2Constr, recover_value_for_leaf
-from cvxpy.reductions.dcp2cone.cone_matrix_stuffing import ConeMatrixStuffing
-from cvxpy.reductions.solution import Solution
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 
-from . import compile_fix  # noqa: F401  (importing it makes compiling linear in the slots)
+from .fast_path import solve_attempt
 
 LN2 = float(np.log(2.0))
 # Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, Clarabel
@@ -129,58 +125,6 @@ def _usable(problem: cp.Problem, variables, solver: str) -> bool:
     with np.errstate(invalid="ignore", divide="ignore"):  # e.g. log of a negative argument: NaN
         violations = [float(np.max(c.violation(), initial=0.0)) for c in problem.constraints]
     return all(v <= INACCURATE_MAX_VIOLATION for v in violations)  # a NaN violation is not usable
-
-
-def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict:
-    """{variable id: value} of the problem's own variables from the solver's x.
-
-    What cvxpy's chain.invert does for the primal (ConeMatrixStuffing splits
-    x by offset, CvxAttr2Constr restores attribute-lowered variables such as
-    nonneg or PSD ones), for the few variables of the problem only: no duals,
-    and none of the many auxiliaries the cone reduction introduced.
-    """
-    stuffing = lowered = None
-    for reduction, inv in zip(chain.reductions, inverse):
-        if isinstance(reduction, ConeMatrixStuffing):
-            stuffing = inv
-        elif isinstance(reduction, CvxAttr2Constr) and inv:
-            lowered = inv[0]  # id2new_var
-    values = {}
-    for var in problem.variables():
-        new = lowered.get(var.id, var) if lowered else var
-        offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
-        value = np.reshape(x[offset : offset + int(np.prod(shape, dtype=int))], shape, order="F")
-        values[var.id] = value if new is var else recover_value_for_leaf(var, value)
-    return values
-
-
-def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> float:
-    """One solve of a compiled problem; sets problem.status and the variables' values.
-
-    Returns the solver's own time [s]. Clarabel runs on cvxpy's compiled data
-    (``get_problem_data`` applies the parameters, ``solve_via_data`` solves)
-    and only the primal values of the problem's variables are unpacked:
-    cvxpy's ``unpack_results`` also recovers every dual and every auxiliary
-    variable, which took a sixth of each MPC step of the vector method
-    (docs/decisions.md, "Speed"). Other solvers run through ``problem.solve``. Raises
-    cvxpy's SolverError where ``problem.solve`` would.
-    """
-    if solver != cp.CLARABEL:
-        problem.solve(solver=solver, warm_start=warm, **opts)
-        stats = problem.solver_stats
-        return float(stats.solve_time or 0.0) if stats is not None else 0.0
-    data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
-    result = chain.solve_via_data(problem, data, warm_start=warm, verbose=False, solver_opts=opts)
-    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.SOLVER_ERROR)
-    if status in cp.settings.ERROR:
-        raise cp.error.SolverError(f"Solver 'CLARABEL' failed: {result.status}")
-    primal = (
-        _primal_values(problem, chain, inverse, np.asarray(result.x))
-        if status in cp.settings.SOLUTION_PRESENT
-        else {}
-    )
-    problem.unpack(Solution(status, float(result.obj_val), primal, {}, {}))
-    return float(result.solve_time)
 
 
 def solve_with_fallback(

@@ -1,4 +1,9 @@
-"""The one-pass cone restructuring (uavsec_cli.subproblems.compile_fix) compiles to cvxpy's own data."""
+"""uavsec_cli.subproblems.fast_path, the one module that uses cvxpy's internals, against cvxpy's own path.
+
+- the one-pass cone restructuring compiles to cvxpy's own data, on every subproblem;
+- the Clarabel attempt on compiled data gives what ``problem.solve()`` gives, on every subproblem;
+- cvxpy is imported without scipy.stats, which still works afterwards.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +18,7 @@ from uavsec_cli.control.alternating import METHOD_CLASSES
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario.schema import Scenario
-from uavsec_cli.subproblems import compile_fix
+from uavsec_cli.subproblems import base, fast_path
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 
 SLOTS = 3
@@ -42,15 +47,15 @@ def _compiled(cls, data, it):
     ids=lambda c: c.__name__,
 )
 def test_the_compiled_problem_data_are_cvxpy_s_own(cls):
-    assert compile_fix.INSTALLED
+    assert fast_path.INSTALLED
     data = _data()
     it = initial_iterate(data.start, data, SLOTS)
     fast = _compiled(cls, data, it)
-    compile_fix.uninstall()
+    fast_path.uninstall()
     try:
         own = _compiled(cls, data, it)
     finally:
-        compile_fix.install()
+        fast_path.install()
     for mine, theirs in zip(fast, own):
         np.testing.assert_array_equal(mine, theirs)
 
@@ -73,12 +78,12 @@ def test_many_cone_constraints_compile_in_bounded_memory():
 
 
 def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
-    """uavsec_cli._quick_cvxpy: scipy.stats stays out of cvxpy's import, and is whole afterwards."""
+    """scipy.stats stays out of cvxpy's import by the subproblems, and is whole afterwards."""
     import subprocess
     import sys
 
     code = (
-        "import sys, uavsec_cli, cvxpy\n"
+        "import sys, uavsec_cli.subproblems, cvxpy\n"
         "assert 'scipy.stats' not in sys.modules, 'scipy.stats was imported with cvxpy'\n"
         "entropy = sys.modules['cvxpy.atoms.quantum_rel_entr'].entropy\n"
         "assert abs(entropy([0.5, 0.5]) - 0.6931471805599453) < 1e-12\n"
@@ -87,3 +92,27 @@ def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def every_subproblem():
+    """P4, P5 and P6 of both methods, compiled for a two-user, two-antenna case."""
+    data = _data()
+    for method, (beams, noise) in METHOD_CLASSES.items():
+        for cls in (TrajectoryProblem, beams, noise):
+            yield pytest.param(data, cls, id=f"{method}-{cls.__name__}")
+
+
+@pytest.mark.parametrize("data, cls", list(every_subproblem()))
+def test_the_clarabel_attempt_matches_cvxpys_own_solve(data, cls):
+    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve()."""
+    sub = cls(data.K, data.N, SLOTS)
+    sub._set(initial_iterate(data.start, data, SLOTS), data)
+    opts = base.ATTEMPTS[0][1]
+    solve_time = fast_path.solve_attempt(sub.problem, "CLARABEL", opts, False)
+    ours = {v.id: v.value for v in sub.problem.variables()}
+    status, value = sub.problem.status, sub.problem.value
+    sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
+    assert status == sub.problem.status == cp.OPTIMAL
+    assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
+    for v in sub.problem.variables():
+        np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12, err_msg=v.name())

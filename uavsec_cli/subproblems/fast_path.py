@@ -1,0 +1,220 @@
+"""Everything here that reaches into cvxpy's internals, in one module.
+
+The rest of the package uses cvxpy's public API only. Three shortcuts depend
+on cvxpy's private structure; they are tested against cvxpy's own path on
+every subproblem (tests/test_fast_path.py) and the cvxpy versions they were
+tested with are the range pyproject.toml allows.
+
+1. **Importing cvxpy without scipy.stats.** cvxpy's ``atoms.quantum_rel_entr``
+   does ``from scipy.stats import entropy`` at import time, and importing
+   scipy.stats (hundreds of docstrings parsed) was the largest single part of
+   importing the controller: about a second of the ~3 s before a worker can
+   start its first case, measured with ``python -X importtime``. While cvxpy
+   is imported below, a stand-in ``scipy.stats`` offers ``entropy`` as a thin
+   function that imports the real one when first called; the stand-in is
+   removed once cvxpy is in, so ``import scipy.stats`` anywhere afterwards gets
+   the real module. Where scipy.stats or cvxpy is already imported, or the
+   stand-in is not enough (cvxpy asks for more of scipy.stats), cvxpy is
+   imported the ordinary way. ``uavsec_cli.subproblems`` imports this module
+   first, so every subproblem's ``import cvxpy`` finds it done.
+
+2. **A one-pass cone restructuring** (:func:`block_diag_operator`). When cvxpy
+   compiles a parametrized (DPP) problem for a conic solver, it reorders the
+   rows of every second-order and exponential cone constraint
+   (``ConicSolver.format_constraints``) block by block: the problem tensor,
+   reshaped to (constraint rows) x (variables x parameters) columns, is cut
+   into one slice per constraint and each slice is multiplied by that
+   constraint's small reordering matrix. Each product allocates work space and
+   an index array as long as the column count, so compile time and memory grow
+   cubically in the number of slots (measured with cvxpy 1.9 on P4 at K = 4:
+   650 MB at 10 slots, 4.6 GB at 20, and the 15 GB that the OOM killer ended
+   at BCD's 40). Here the block-diagonal operator cvxpy builds for that step is
+   one sparse block-diagonal matrix with the same blocks (identity for zero,
+   nonnegative and PSD constraints, minus identity for equalities): the same
+   matrix, in one pass, and identical compiled data. Where a block is not a
+   plain sparse matrix or identity, cvxpy's own operator is used. Installed on
+   import.
+
+3. **Clarabel on cvxpy's compiled data, primal values only**
+   (:func:`solve_attempt`). ``get_problem_data`` applies the parameters,
+   ``solve_via_data`` solves, and only the primal values of the problem's own
+   variables are unpacked: cvxpy's ``unpack_results`` also recovers every dual
+   and every auxiliary variable, which took a sixth of each MPC step of the
+   vector method (docs/decisions.md, "Speed").
+"""
+
+from __future__ import annotations
+
+import sys
+import types
+from typing import Any
+
+TARGET = "cvxpy"
+STATS = "scipy.stats"
+
+
+# ----------------------------------------------------------------------------- 1. the import
+
+
+def entropy(*args, **kwargs):
+    """scipy.stats.entropy, imported on first use."""
+    from scipy.stats import entropy as real
+
+    return real(*args, **kwargs)
+
+
+def _stand_in() -> types.ModuleType:
+    module = types.ModuleType(
+        STATS, "stand-in for scipy.stats while cvxpy is imported (uavsec_cli.subproblems.fast_path)"
+    )
+    module.entropy = entropy  # type: ignore[attr-defined]
+    return module
+
+
+def _remove(stand_in: types.ModuleType) -> None:
+    if sys.modules.get(STATS) is stand_in:
+        del sys.modules[STATS]
+    scipy = sys.modules.get("scipy")
+    if scipy is not None and vars(scipy).get("stats") is stand_in:
+        delattr(scipy, "stats")
+
+
+def _about_stats(err: ImportError) -> bool:
+    return (err.name or "").startswith(STATS) or STATS in str(err)
+
+
+def _forget_partial_cvxpy() -> None:
+    for name in [n for n in sys.modules if n == TARGET or n.startswith(TARGET + ".")]:
+        del sys.modules[name]
+
+
+def import_cvxpy() -> types.ModuleType:
+    """cvxpy, imported with the scipy.stats stand-in in place when it is not imported yet."""
+    if TARGET in sys.modules or STATS in sys.modules:  # nothing to save
+        import cvxpy
+
+        return cvxpy
+    stand_in = _stand_in()
+    sys.modules[STATS] = stand_in
+    try:
+        import cvxpy
+    except ImportError as err:
+        if not _about_stats(err):
+            raise
+        _remove(stand_in)
+        _forget_partial_cvxpy()
+        import cvxpy  # the ordinary way
+    finally:
+        _remove(stand_in)
+    return cvxpy
+
+
+import_cvxpy()
+
+import cvxpy as cp  # noqa: E402  (imported just above, with the stand-in)
+import numpy as np  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+from cvxpy.reductions.cvx_attr2constr import (  # noqa: E402
+    CvxAttr2Constr,
+    recover_value_for_leaf,
+)
+from cvxpy.reductions.dcp2cone.cone_matrix_stuffing import ConeMatrixStuffing  # noqa: E402
+from cvxpy.reductions.solution import Solution  # noqa: E402
+from cvxpy.reductions.solvers.conic_solvers import conic_solver as _conic  # noqa: E402
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL  # noqa: E402
+
+# ----------------------------------------------------------------------------- 2. compiling
+
+_ORIGINAL = getattr(_conic, "as_block_diag_linear_operator", None)
+_HAS_OPERATORS = all(
+    hasattr(_conic, name)
+    for name in ("LinearOperator", "IdentityOperator", "NegativeIdentityOperator")
+)
+
+
+def block_diag_operator(matrices):
+    """The block diagonal of cvxpy's reordering blocks, as one sparse matrix operator."""
+    blocks = []
+    for op in matrices:
+        if isinstance(op, _conic.NegativeIdentityOperator):
+            blocks.append(-sp.identity(op.shape[0], format="csr"))
+        elif isinstance(op, _conic.IdentityOperator):
+            blocks.append(sp.identity(op.shape[0], format="csr"))
+        elif sp.issparse(op):
+            blocks.append(op)
+        else:  # a general linear operator: leave it to cvxpy
+            assert _ORIGINAL is not None  # installed only where cvxpy has it
+            return _ORIGINAL(matrices)
+    matrix = sp.block_diag(blocks, format="csr")
+    return _conic.LinearOperator(matrix, matrix.shape)
+
+
+def install() -> bool:
+    """Use :func:`block_diag_operator` in cvxpy's conic solvers; False if cvxpy lacks the hook."""
+    if _ORIGINAL is None or not _HAS_OPERATORS:
+        return False
+    _conic.as_block_diag_linear_operator = block_diag_operator
+    return True
+
+
+def uninstall() -> None:
+    """Restore cvxpy's own operator (for tests that compare the two)."""
+    if _ORIGINAL is not None:
+        _conic.as_block_diag_linear_operator = _ORIGINAL
+
+
+INSTALLED = install()
+
+
+# ----------------------------------------------------------------------------- 3. solving
+
+
+def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict[int, Any]:
+    """{variable id: value} of the problem's own variables from the solver's x.
+
+    What cvxpy's chain.invert does for the primal (ConeMatrixStuffing splits
+    x by offset, CvxAttr2Constr restores attribute-lowered variables such as
+    nonneg or PSD ones), for the few variables of the problem only: no duals,
+    and none of the many auxiliaries the cone reduction introduced.
+    """
+    stuffing = lowered = None
+    for reduction, inv in zip(chain.reductions, inverse):
+        if isinstance(reduction, ConeMatrixStuffing):
+            stuffing = inv
+        elif isinstance(reduction, CvxAttr2Constr) and inv:
+            lowered = inv[0]  # id2new_var
+    if stuffing is None:
+        raise cp.error.SolverError("the solving chain has no cone matrix stuffing to invert")
+    values = {}
+    for var in problem.variables():
+        new = lowered.get(var.id, var) if lowered else var
+        offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
+        value = np.reshape(x[offset : offset + int(np.prod(shape, dtype=int))], shape, order="F")
+        values[var.id] = value if new is var else recover_value_for_leaf(var, value)
+    return values
+
+
+def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> float:
+    """One solve of a compiled problem; sets problem.status and the variables' values.
+
+    Returns the solver's own time [s]. Clarabel runs on cvxpy's compiled data
+    and only the primal values of the problem's variables are unpacked (the
+    module's point 3); other solvers run through ``problem.solve``. Raises
+    cvxpy's SolverError where ``problem.solve`` would.
+    """
+    if solver != cp.CLARABEL:
+        problem.solve(solver=solver, warm_start=warm, **opts)
+        stats = problem.solver_stats
+        return float(stats.solve_time or 0.0) if stats is not None else 0.0
+    data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
+    result = chain.solve_via_data(problem, data, warm_start=warm, verbose=False, solver_opts=opts)
+    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.SOLVER_ERROR)
+    if status in cp.settings.ERROR:
+        raise cp.error.SolverError(f"Solver 'CLARABEL' failed: {result.status}")
+    primal = (
+        _primal_values(problem, chain, inverse, np.asarray(result.x))
+        if status in cp.settings.SOLUTION_PRESENT
+        else {}
+    )
+    problem.unpack(Solution(status, float(result.obj_val), primal, {}, {}))
+    return float(result.solve_time)
