@@ -358,6 +358,32 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
     assert_exact_recompute(t, scenario)  # the slot flown before the crash is stored, and exact
 
 
+def test_a_crashed_case_carries_its_status_and_cause_and_ends_where_it_stopped(monkeypatch):
+    """run_case itself: status "failed" with the exception as its cause, the slot flown before kept."""
+    Faults(
+        monkeypatch,
+        lambda stage, step, attempt: (
+            RuntimeError("injected crash") if stage == "P4" and step == 2 else None
+        ),
+    )
+    case = expand_cases(load_scenario_text(scenario_text(rounds=1, max_slots=3)))[0]
+    result = case_runner.run_case(case)
+    assert result.status == "failed" == result.case["status"]
+    assert result.cause == "RuntimeError: injected crash"
+    assert len(result.slots) == 1 and "Traceback" in result.log
+    first = result.slots[0]
+    slot_s = case.scenario.limits.slot_s
+    end = [first[f"{a}_m"] + first[f"v{a}_mps"] * slot_s + first[f"d{a}_m"] for a in "xyz"]
+    goal = np.array(case.scenario.uav.goal_m)
+    assert result.case["final_distance_m"] == np.linalg.norm(np.array(end) - goal)
+
+
+def test_a_case_that_runs_carries_its_status_and_no_cause():
+    case = expand_cases(load_scenario_text(scenario_text(rounds=1, max_slots=1)))[0]
+    result = case_runner.run_case(case)
+    assert result.status in ("ok", "infeasible") and result.cause == ""
+
+
 def test_a_case_that_cannot_start_is_failed_and_the_sweep_goes_on(tmp_path, monkeypatch):
     real = case_runner.case_data
 

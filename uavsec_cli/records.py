@@ -120,3 +120,9 @@ class CaseResult:
     users: list[dict] = field(default_factory=list)
     iterations: list[dict] = field(default_factory=list)
     log: str = ""  # e.g. a traceback when status == "failed"
+    cause: str = ""  # why the case failed, one line ("RuntimeError: ..."); "" unless it did
+
+    @property
+    def status(self) -> str:
+        """The case's outcome, STATUS_OK / STATUS_INFEASIBLE / STATUS_FAILED: its ``cases`` row's."""
+        return str(self.case.get("status", ""))

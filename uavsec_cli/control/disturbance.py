@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from ..scenario.schema import Disturbance
 
 CHUNK = 64  # slots drawn at a time: a long max_slots costs nothing until it is flown
+
+
+class Disturbances(Protocol):
+    """d(0), d(1), ... [m]: what a flight reads its disturbance from (an array works too)."""
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, i: int) -> np.ndarray: ...
 
 
 class DisturbanceSequence:

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model.motion import next_position
 from ..problem.case_data import CaseData
 from ..problem.iterate import Iterate, rank1_gap, rank_one_vector
 from .alternating import Subproblems, alternate
+from .disturbance import Disturbances
 from .initial import initial_iterate, shifted
 
 BCD_MAX_ROUNDS = 30  # cap on BCD rounds "to convergence"
@@ -27,11 +29,17 @@ class FlownSlot:
     w: np.ndarray  # (K, N) transmitted beams
     m: np.ndarray  # (N,) transmitted AN
     gaps: np.ndarray  # (K,) rank-one gaps of W_k(i)
+    end: np.ndarray  # q(i+1), where the slot ended [m] (model.motion.next_position)
     step_wall_s: float = 0.0
     solver_s: float = 0.0
     inner_iterations: int = 0
     iterations: list[dict] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
+
+
+def end_position(flown: list[FlownSlot], data: CaseData) -> np.ndarray:
+    """Where a flight ended: the last flown slot's end, q_A if no slot was flown."""
+    return flown[-1].end if flown else data.start.copy()
 
 
 def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -41,25 +49,23 @@ def applied(it: Iterate, j: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def fly_mpc(
     data: CaseData,
-    disturbance: np.ndarray,
+    disturbance: Disturbances,
     problems: Subproblems | Callable[[], Subproblems],
     on_slot: Callable[[int, int], None] | None = None,
-    flown: list[FlownSlot] | None = None,
-) -> tuple[list[FlownSlot], np.ndarray]:
+) -> Iterator[FlownSlot]:
     """Algorithm 1: re-plan every slot from the measured position, apply the first slot.
 
-    ``disturbance`` (max_slots, 3) is what actually moves the UAV. Returns the
-    flown slots and the final position. Slots are appended to ``flown`` if it
-    is given, so a caller still has the slots flown before an exception.
+    ``disturbance`` (max_slots, 3) is what actually moves the UAV. Yields each
+    slot as it is flown, so a caller that collects them keeps the slots flown
+    before an exception; the flight ends at the last slot's ``end``.
     ``problems`` may be a function that returns them: it is called before the
     first slot that needs them, so a case that starts at its goal builds none.
     """
     q = data.start.copy()
     plan: Iterate | None = None
-    flown = [] if flown is None else flown
     for i in range(data.mpc.max_slots):
         if np.linalg.norm(q - data.goal) <= data.mpc.goal_tolerance_m:  # eps of Algorithm 1
-            break
+            return
         t0 = time.perf_counter()
         if callable(problems):
             problems = problems()
@@ -67,25 +73,25 @@ def fly_mpc(
         out = alternate(warm, data, problems, data.mpc.inner_iterations)
         plan = out.iterate
         v, w, m, gaps = applied(plan)
-        flown.append(
-            FlownSlot(
-                q=q.copy(),
-                v=v,
-                d=disturbance[i].copy(),
-                w=w,
-                m=m,
-                gaps=gaps,
-                step_wall_s=time.perf_counter() - t0,
-                solver_s=out.solver_s,
-                inner_iterations=data.mpc.inner_iterations,
-                iterations=out.records,
-                failures=out.failures,
-            )
+        d = disturbance[i].copy()
+        slot = FlownSlot(
+            q=q.copy(),
+            v=v,
+            d=d,
+            w=w,
+            m=m,
+            gaps=gaps,
+            end=next_position(q, v, data.motion.slot_s, d),
+            step_wall_s=time.perf_counter() - t0,
+            solver_s=out.solver_s,
+            inner_iterations=data.mpc.inner_iterations,
+            iterations=out.records,
+            failures=out.failures,
         )
-        q = q + v * data.motion.slot_s + disturbance[i]
+        yield slot
+        q = slot.end
         if on_slot is not None:
             on_slot(i + 1, data.mpc.max_slots)
-    return flown, q
 
 
 def plan_bcd(
@@ -115,7 +121,9 @@ def plan_bcd(
         if np.linalg.norm(it.q[j] - data.goal) <= data.mpc.goal_tolerance_m:
             break
         v, w, m, gaps = applied(it, j)
-        planned.append(FlownSlot(q=it.q[j].copy(), v=v, d=np.zeros(3), w=w, m=m, gaps=gaps))
+        planned.append(  # ends where the plan puts it
+            FlownSlot(q=it.q[j].copy(), v=v, d=np.zeros(3), w=w, m=m, gaps=gaps, end=it.q[j + 1])
+        )
     if planned:
         rounds = max(r["iteration"] for r in out.records)
         planned[0].step_wall_s = time.perf_counter() - t0
@@ -129,35 +137,36 @@ def plan_bcd(
 
 
 def fly_open_loop(
-    plan: list[FlownSlot],
+    plan: Iterable[FlownSlot],
     data: CaseData,
-    disturbance: np.ndarray,
+    disturbance: Disturbances,
     on_slot: Callable[[int, int], None] | None = None,
-) -> tuple[list[FlownSlot], np.ndarray]:
+) -> Iterator[FlownSlot]:
     """Fly a precomputed plan (velocities and transmit vectors) under the true disturbance.
 
-    The plan's positions are replaced by the actually reached ones; planning
-    time and iteration records stay with the slots they were computed for.
+    Yields each slot as it is flown. The plan's positions are replaced by the
+    actually reached ones; planning time and iteration records stay with the
+    slots they were computed for.
     """
+    plan = list(plan)
     q = data.start.copy()
-    flown = []
     for i, s in enumerate(plan):
-        flown.append(
-            FlownSlot(
-                q=q.copy(),
-                v=s.v,
-                d=disturbance[i].copy(),
-                w=s.w,
-                m=s.m,
-                gaps=s.gaps,
-                step_wall_s=s.step_wall_s,
-                solver_s=s.solver_s,
-                inner_iterations=s.inner_iterations,
-                iterations=s.iterations,
-                failures=s.failures,
-            )
+        d = disturbance[i].copy()
+        slot = FlownSlot(
+            q=q.copy(),
+            v=s.v,
+            d=d,
+            w=s.w,
+            m=s.m,
+            gaps=s.gaps,
+            end=next_position(q, s.v, data.motion.slot_s, d),
+            step_wall_s=s.step_wall_s,
+            solver_s=s.solver_s,
+            inner_iterations=s.inner_iterations,
+            iterations=s.iterations,
+            failures=s.failures,
         )
-        q = q + s.v * data.motion.slot_s + disturbance[i]
+        yield slot
+        q = slot.end
         if on_slot is not None:
             on_slot(i + 1, len(plan))
-    return flown, q
