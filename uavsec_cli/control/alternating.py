@@ -49,11 +49,11 @@ class Subproblems:
 
     def stages(self) -> tuple[Stage, Stage, Stage]:
         """P4, P5.2, P6.1 in the order Algorithm 1 solves them."""
-        parts = (self.trajectory, self.beamforming, self.noise)
-        missing = [name for name, part in zip(PARTS, parts) if part is None]
-        if missing:
+        p4, p5, p6 = self.trajectory, self.beamforming, self.noise
+        if p4 is None or p5 is None or p6 is None:
+            missing = [name for name, part in zip(PARTS, (p4, p5, p6)) if part is None]
             raise ValueError(f"the alternation needs every subproblem; not built: {missing}")
-        return parts  # type: ignore[return-value]  (none is None, checked above)
+        return p4, p5, p6
 
 
 PARTS = ("trajectory", "beamforming", "noise")

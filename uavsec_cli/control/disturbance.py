@@ -76,7 +76,7 @@ def true_disturbance(
     return DisturbanceSequence(model, slot_s, slots, seed)
 
 
-def forecast_disturbance(model: Disturbance, slot_s: float, truth: DisturbanceSequence):
+def forecast_disturbance(model: Disturbance, slot_s: float, truth: Disturbances) -> Disturbances:
     """What offline MPC plans against: zero, the model's mean, or the true sequence."""
     if model.forecast == "exact":
         return truth

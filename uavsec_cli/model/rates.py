@@ -45,10 +45,10 @@ def eve_rates_matrices(eve_row, W, M, sigma_e2: float) -> np.ndarray:
 
 def worst_eve_rates(eve_rows, W, M, sigma_e2: float) -> np.ndarray:
     """max over eavesdropper positions p of C_e,k (..., K), for a list of rows g_p^H (..., N), one per p."""
-    worst = None
-    for row in eve_rows:
-        C = eve_rates_matrices(row, W, M, sigma_e2)
-        worst = C if worst is None else np.maximum(worst, C)
+    first, *others = eve_rows
+    worst = eve_rates_matrices(first, W, M, sigma_e2)
+    for row in others:
+        worst = np.maximum(worst, eve_rates_matrices(row, W, M, sigma_e2))
     return worst
 
 

@@ -144,10 +144,10 @@ class ArtificialNoiseProblem(Subproblem):
 
     def load_point(self, M: np.ndarray) -> None:
         """Assign M (H, N, N) and its traces to the variables, to evaluate the bounds there."""
-        N, K, P = self.N, self.K, self.P
+        N, K, P, A = self.N, self.K, self.P, self.par["A"].value
+        if A is None:
+            raise ValueError("load_point needs the parameters set (_set) first")
         for j in range(self.H):
             X = real_embedding(M[j])
             self.M[j].value = X
-            self.Z[j].value = self.par["A"].value[j * (K + P) : (j + 1) * (K + P)] @ X[
-                :, :N
-            ].flatten(order="F")
+            self.Z[j].value = A[j * (K + P) : (j + 1) * (K + P)] @ X[:, :N].flatten(order="F")

@@ -218,6 +218,8 @@ class Subproblem:
 
     stage = ""
     attempts = ATTEMPTS  # solver attempts, in order (solve_with_fallback)
+    problem: cp.Problem  # built by _build
+    par: dict[str, cp.Parameter]  # its parameters by name, set by _set
 
     def __init__(self, K: int, N: int, H: int, *, reuse: bool = True, points: int = 1, **shape):
         self.K, self.N, self.H, self.reuse = K, N, H, reuse

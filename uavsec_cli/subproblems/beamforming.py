@@ -170,9 +170,11 @@ class BeamformingProblem(Subproblem):
 
     def load_point(self, W: np.ndarray) -> None:
         """Assign W (H, K, N, N) and its traces to the variables, to evaluate the bounds there."""
-        N = self.N
+        N, A = self.N, self.par["A"].value
+        if A is None:
+            raise ValueError("load_point needs the parameters set (_set) first")
         for j in range(self.H):
-            A_j = self.par["A"].value[j * (self.K + self.P) : (j + 1) * (self.K + self.P)]
+            A_j = A[j * (self.K + self.P) : (j + 1) * (self.K + self.P)]
             for r in range(self.K):
                 X = real_embedding(W[j, r])
                 self.W[j][r].value = X

@@ -308,7 +308,9 @@ class TrajectoryProblem(Subproblem):
         ln_gamma_e = (
             np.log(data.channel.g0) - data.radio.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
         )
-        rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
+        rows: dict[str, list[np.ndarray]] = {
+            name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")
+        }
         for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
             eve = point / KM
             ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)

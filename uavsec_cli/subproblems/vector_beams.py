@@ -130,7 +130,8 @@ class VectorBeamformingProblem(Subproblem):
         log_sinr = self.rate_bound == "log_sinr"
         # x[j][:, k] = [Re w_jk; Im w_jk]
         self.x = [cp.Variable((2 * N, K), name=f"w{j}") for j in range(H)]
-        self.lam = cp.Variable((H, K)) if log_sinr else None  # lambda_jk <= ln Re(l_jk w_jk)
+        lam = cp.Variable((H, K)) if log_sinr else None  # lambda_jk <= ln Re(l_jk w_jk)
+        self.lam = lam
         self._rate_variables(H)  # Rv, Cv and their slacks sr, sc
         # Row (j, k) of a "lin" parameter is row j K + k; of an "amp" parameter rows 2(j K + k) +
         # {0, 1}.
@@ -152,16 +153,22 @@ class VectorBeamformingProblem(Subproblem):
         # The bounds' right-hand sides, kept for tests; s_hat[j] = Re(l_jk w_jk) (log_sinr),
         # sinr_lb[j] the tangent of |a|^2/I (qol).
         # eve_ub[j] is the first protected point's bound, eve_ub_points[j][p] every point's.
-        self.rate_lb, self.eve_ub, self.eve_ub_points, self.s_hat, self.sinr_lb = [], [], [], [], []
+        self.rate_lb: list[cp.Expression] = []
+        self.eve_ub: list[cp.Expression] = []
+        self.eve_ub_points: list[list[cp.Expression]] = []
+        self.s_hat: list[cp.Expression] = []
+        self.sinr_lb: list[cp.Expression] = []
         for j in range(H):
             x = self.x[j]
-            lin, interference, eve = [], [], [[] for _ in range(P)]
+            lins: list[cp.Expression] = []
+            terms: list[cp.Expression] = []
+            eve: list[list[cp.Expression]] = [[] for _ in range(P)]
             for k in range(K):
                 row = j * K + k
                 amp = slice(2 * row, 2 * row + 2)
                 others = [r for r in range(K) if r != k]
-                lin.append(p["lin"][row] @ x[:, k])
-                interference.append(
+                lins.append(p["lin"][row] @ x[:, k])
+                terms.append(
                     cp.sum_squares(p["Bi"][amp] @ x[:, others]) if others else cp.Constant(0.0)
                 )
                 if P > 1:  # |g_p^H w_k|^2 of every point p at once
@@ -169,12 +176,12 @@ class VectorBeamformingProblem(Subproblem):
                     eve[0].append(cp.sum(cp.reshape(cp.square(blk), (P, 2), order="C"), axis=1))
                 else:
                     eve[0].append(cp.sum_squares(p["Ge"][2 * row : 2 * row + 2] @ x[:, k]))
-            lin, interference = cp.hstack(lin), cp.hstack(interference)
-            if log_sinr:
+            lin, interference = cp.hstack(lins), cp.hstack(terms)
+            if lam is not None:  # log_sinr
                 self.s_hat.append(lin)
-                cons.append(self.lam[j] <= cp.log(lin))
+                cons.append(lam[j] <= cp.log(lin))
                 self.rate_lb.append(
-                    2.0 * cp.multiply(p["beta"][j], self.lam[j]) - interference + p["kL"][j]
+                    2.0 * cp.multiply(p["beta"][j], lam[j]) - interference + p["kL"][j]
                 )
             else:
                 self.sinr_lb.append(2.0 * lin - interference + p["kL"][j])  # the tangent of |a|^2/I
