@@ -1,7 +1,12 @@
-"""End to end on scenarios/quickstart.toml through `uavsec run` (issue 3 acceptance)."""
+"""End to end on scenarios/quickstart.toml through `uavsec run` (issue 3 acceptance), with each solver method.
+
+Each check runs against a `uavsec run` of the quickstart with ``[solver] method``
+"sdp" (the file as shipped) and "vector" (a temporary copy that selects it).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +15,7 @@ from oracle import recompute_slot
 from typer.testing import CliRunner
 
 from uavsec_cli.cli import app
+from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.records import TABLES
 from uavsec_cli.scenario import expand_cases, load_scenario
 from uavsec_cli.store import read_table
@@ -17,19 +23,28 @@ from uavsec_cli.store import read_table
 ROOT = Path(__file__).resolve().parents[1]
 QUICKSTART = ROOT / "scenarios" / "quickstart.toml"
 TOL = 1e-6
+METHODS = pytest.mark.parametrize("method", ["sdp", "vector"], scope="module")
+VECTOR = pytest.mark.parametrize("method", ["vector"], scope="module")
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("results")
-    result = CliRunner().invoke(app, ["run", str(QUICKSTART), "--out", str(out), "--workers", "1"])
+def run(method, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp(method)
+    path = QUICKSTART
+    if method != "sdp":  # the shipped file is the SDP's
+        path = tmp / f"quickstart_{method}.toml"
+        path.write_text(QUICKSTART.read_text() + f'\n[solver]\nmethod = "{method}"\n')
+    out = tmp / "results"
+    result = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--workers", "1"])
     assert result.exit_code == 0, result.output
-    scenario = load_scenario(QUICKSTART)
+    scenario = load_scenario(path)
+    assert scenario.solver.method == method
     res = out / scenario.name
     tables = {t: read_table(res, t) for t in TABLES}
     return scenario, res, tables
 
 
+@METHODS
 def test_store_has_every_table_and_column(run):
     _, res, tables = run
     assert (res / "scenario.toml").is_file() and (res / "manifest.json").is_file()
@@ -38,6 +53,7 @@ def test_store_has_every_table_and_column(run):
         assert len(tables[name]) > 0, name
 
 
+@METHODS
 def test_goal_reached_within_tolerance(run):
     scenario, _, t = run
     case = t["cases"].iloc[0]
@@ -56,6 +72,7 @@ def test_goal_reached_within_tolerance(run):
     )
 
 
+@METHODS
 def test_stored_rates_and_powers_equal_exact_recompute(run):
     scenario, _, t = run
     case = expand_cases(scenario)[0].scenario
@@ -74,6 +91,7 @@ def test_stored_rates_and_powers_equal_exact_recompute(run):
         assert row.p_total_w == pytest.approx(p_fly + p_tx + p_an, rel=1e-12)
 
 
+@METHODS
 def test_constraints_hold_on_feasible_slots(run):
     scenario, _, t = run
     s, lim = t["slots"], scenario.limits
@@ -94,6 +112,7 @@ def test_constraints_hold_on_feasible_slots(run):
     assert np.all((z_next >= lim.z_min_m - 1e-3) & (z_next <= lim.z_max_m + 1e-3))
 
 
+@METHODS
 def test_phi_monotone_in_p5_p6_and_falls_over_rounds(run):
     _, _, t = run
     it = t["iterations"]
@@ -108,6 +127,7 @@ def test_phi_monotone_in_p5_p6_and_falls_over_rounds(run):
         assert np.all(np.diff(ends) <= 1e-5 * np.abs(ends[:-1])), slot
 
 
+@METHODS
 def test_timing_columns_are_honest(run):
     _, _, t = run
     s, it = t["slots"], t["iterations"]
@@ -132,3 +152,40 @@ def test_start_equal_to_goal_is_valid_and_flies_no_slot(tmp_path):
     assert result.exit_code == 0, result.output
     cases = read_table(tmp_path / "r" / "same", "cases")
     assert cases.n_slots.tolist() == [0] and bool(cases.reached_goal.iloc[0])
+
+
+@METHODS
+def test_cases_table_records_the_solver_method(run, method):
+    _, _, t = run
+    assert t["cases"].method_solver.tolist() == [method]
+
+
+@VECTOR
+def test_vector_beams_are_rank_one(run):
+    _, _, t = run
+    assert np.all(t["users"].rank1_gap.abs() < 1e-9)
+
+
+@pytest.fixture(scope="module")
+def direct():
+    """run_case on the loaded quickstart with the solver replaced (no CLI, no store)."""
+    scenario = load_scenario(QUICKSTART)
+    vector = dataclasses.replace(
+        scenario, solver=dataclasses.replace(scenario.solver, method="vector")
+    )
+    case = expand_cases(vector)[0]
+    return case, run_case(case)
+
+
+def test_run_case_with_vector_reaches_goal(direct):
+    case, result = direct
+    assert result.status != "failed" and result.cause == "", result.log
+    row = result.case
+    assert row["method_solver"] == "vector" and row["reached_goal"]
+    assert row["final_distance_m"] <= case.scenario.mpc.goal_tolerance_m
+    assert np.mean([s["feasible"] for s in result.slots]) >= 0.9
+    assert all(
+        r["status"] in ("optimal", "optimal_inaccurate")
+        for r in result.iterations
+        if r["stage"] != "init"
+    )
