@@ -15,11 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavsec_cli.control.case_data import case_data
 from uavsec_cli.control.case_runner import run_case
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.model.power import (
-    PropulsionParams,
     hover_power,
     induced_y,
     power_upper_bound,
@@ -27,6 +25,7 @@ from uavsec_cli.model.power import (
     propulsion_power,
     slack_bound_y,
 )
+from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario import expand_cases
 from uavsec_cli.scenario.schema import (
     MPC,
@@ -39,7 +38,7 @@ from uavsec_cli.scenario.schema import (
 )
 from uavsec_cli.subproblems.trajectory import SPEED, TrajectoryProblem
 
-PARAMS = PropulsionParams()
+PARAMS = case_data(Scenario()).propulsion  # the aircraft of Table I (the schema's defaults)
 OLD_P4 = dict(p4_slack_scale=1.0, power_bound="tangent")
 speed = st.floats(-120.0, 120.0, allow_nan=False)
 velocity = st.tuples(speed, speed, st.floats(-30.0, 30.0, allow_nan=False))
@@ -112,7 +111,6 @@ def test_p4_slack_parameters_match_the_numpy_bound(descent):
     rng = np.random.default_rng(4)
     it = initial_iterate(d.start, d)
     it.v = it.v + rng.uniform(-25.0, 25.0, it.v.shape)  # expansion points in every direction
-    p4.v_prev = d.v_initial
     p4._set(it, d)
     p = p4.par
     v = rng.uniform(-40.0, 40.0, it.v.shape)

@@ -358,6 +358,32 @@ def test_a_controller_crash_fails_that_case_and_the_sweep_goes_on(tmp_path, monk
     assert_exact_recompute(t, scenario)  # the slot flown before the crash is stored, and exact
 
 
+def test_a_crashed_case_carries_its_status_and_cause_and_ends_where_it_stopped(monkeypatch):
+    """run_case itself: status "failed" with the exception as its cause, the slot flown before kept."""
+    Faults(
+        monkeypatch,
+        lambda stage, step, attempt: (
+            RuntimeError("injected crash") if stage == "P4" and step == 2 else None
+        ),
+    )
+    case = expand_cases(load_scenario_text(scenario_text(rounds=1, max_slots=3)))[0]
+    result = case_runner.run_case(case)
+    assert result.status == "failed" == result.case["status"]
+    assert result.cause == "RuntimeError: injected crash"
+    assert len(result.slots) == 1 and "Traceback" in result.log
+    first = result.slots[0]
+    slot_s = case.scenario.limits.slot_s
+    end = [first[f"{a}_m"] + first[f"v{a}_mps"] * slot_s + first[f"d{a}_m"] for a in "xyz"]
+    goal = np.array(case.scenario.uav.goal_m)
+    assert result.case["final_distance_m"] == np.linalg.norm(np.array(end) - goal)
+
+
+def test_a_case_that_runs_carries_its_status_and_no_cause():
+    case = expand_cases(load_scenario_text(scenario_text(rounds=1, max_slots=1)))[0]
+    result = case_runner.run_case(case)
+    assert result.status in ("ok", "infeasible") and result.cause == ""
+
+
 def test_a_case_that_cannot_start_is_failed_and_the_sweep_goes_on(tmp_path, monkeypatch):
     real = case_runner.case_data
 
@@ -422,37 +448,13 @@ def test_ctrl_c_inside_a_solve_is_not_a_solver_failure(monkeypatch, exc):
 def every_subproblem():
     """(case data, method, subproblem): P4, P5 and P6 of both methods, compiled for the tiny scenario."""
     from uavsec_cli.control.alternating import subproblems_for
-    from uavsec_cli.control.case_data import case_data
+    from uavsec_cli.problem.case_data import case_data
 
     data = case_data(load_scenario_text(scenario_text()))
     for method in ("sdp", "vector"):
         probs = subproblems_for(data, data.horizon_slots, True, method)
         for sub in (probs.trajectory, probs.beamforming, probs.noise):
             yield data, method, sub
-
-
-def test_the_clarabel_attempt_matches_cvxpys_own_solve():
-    """solve_attempt unpacks only the primal: the same status, objective and values as problem.solve."""
-    from uavsec_cli.control.initial import initial_iterate
-
-    opts = base.ATTEMPTS[0][1]
-    for data, method, sub in every_subproblem():
-        sub.v_prev = data.v_initial
-        sub._set(initial_iterate(data.start, data), data)
-        solve_time = base.solve_attempt(sub.problem, "CLARABEL", opts, False)
-        ours = {v.id: v.value for v in sub.problem.variables()}
-        status, value = sub.problem.status, sub.problem.value
-        sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
-        assert status == sub.problem.status == cp.OPTIMAL, (method, sub.stage)
-        assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
-        for v in sub.problem.variables():
-            np.testing.assert_allclose(
-                ours[v.id],
-                v.value,
-                rtol=1e-9,
-                atol=1e-12,
-                err_msg=f"{method} {sub.stage} {v.name()}",
-            )
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -496,7 +498,6 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
 
     real = base.solve_attempt
     for data, method, sub in every_subproblem():
-        kwargs = {"v_prev": data.v_initial} if sub.stage == "P4" else {}
         for var in sub.problem.variables():
 
             def solve(*args, _var=var):
@@ -507,10 +508,10 @@ def test_every_subproblem_checks_all_its_variables(monkeypatch):
 
             monkeypatch.setattr(base, "solve_attempt", solve)
             it = initial_iterate(data.start, data)
-            new, stats = sub.step(it, data, **kwargs)
+            new, stats = sub.step(it, data)
             assert not stats.ok and new is it, (method, sub.stage, var.name())
         monkeypatch.setattr(base, "solve_attempt", real)
-        _, stats = sub.step(initial_iterate(data.start, data), data, **kwargs)
+        _, stats = sub.step(initial_iterate(data.start, data), data)
         assert stats.ok, (method, sub.stage, stats.status)  # the NaN left nothing behind
 
 

@@ -20,16 +20,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from uavsec_cli.control.alternating import subproblems_for
-from uavsec_cli.control.case_data import case_data, rank1_gap, rank_one_vector
 from uavsec_cli.control.initial import initial_iterate
-from uavsec_cli.control.objective import (
+from uavsec_cli.model.motion import propagate
+from uavsec_cli.model.rates import rates_vectors
+from uavsec_cli.problem.case_data import case_data
+from uavsec_cli.problem.iterate import rank1_gap, rank_one_vector
+from uavsec_cli.problem.objective import (
     best_per_slot,
     evaluate,
     penalized_per_slot,
     rank_penalty_terms,
 )
-from uavsec_cli.model.motion import propagate
-from uavsec_cli.model.rates import rates_vectors
 from uavsec_cli.scenario.schema import Limits
 from uavsec_cli.subproblems.artificial_noise import ArtificialNoiseProblem
 from uavsec_cli.subproblems.beamforming import BeamformingProblem
@@ -53,7 +54,7 @@ class Setup:
         self.data = d = case_data(scenario)
         self.H = d.horizon_slots
         self.base = initial_iterate(d.start, d)
-        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.distance_form)
+        self.p4 = TrajectoryProblem(d.K, d.N, self.H, distance_form=d.weights.distance_form)
         self.p5 = {b: VectorBeamformingProblem(d.K, d.N, self.H, rate_bound=b) for b in BOUNDS}
         self.p6 = VectorNoiseProblem(d.K, d.N, self.H)
 
@@ -90,10 +91,10 @@ def perturbed_iterate(s: Setup, seed: int):
     m = rank_one_vector(it.M) * rng.uniform(0.2, 1.0, (s.H, 1)) + 0.3 * crandn(rng, s.H, d.N)
     for j in range(s.H):
         pm = np.sum(np.abs(m[j]) ** 2)
-        if pm < d.an_min_w:
-            m[j] *= np.sqrt(1.01 * d.an_min_w / pm)
+        if pm < d.limits.an_power_min_w:
+            m[j] *= np.sqrt(1.01 * d.limits.an_power_min_w / pm)
         tot = np.sum(np.abs(w[j]) ** 2) + np.sum(np.abs(m[j]) ** 2)
-        cap = 0.9 * d.p_tx_max_w
+        cap = 0.9 * d.limits.p_tx_max_w
         if tot > cap:  # shrink the beams only, keeping the AN above its floor
             w[j] *= np.sqrt(max(cap - np.sum(np.abs(m[j]) ** 2), 0.0) / np.sum(np.abs(w[j]) ** 2))
     it.W, it.M = lift(w, m)
@@ -270,7 +271,9 @@ def test_p6_vector_bounds_hold_and_are_tight(setup, seed, t, scale):
         R, C = exact(d, it.q[j], wn[j], mn[j])
         np.testing.assert_allclose(p6.rate_lb[j].value, R, rtol=1e-9, atol=1e-10)
         np.testing.assert_allclose(p6.eve_ub[j].value, C, rtol=1e-9, atol=1e-10)
-        if d.an_min_w > 0:  # the iterate is above the floor, so the tangent is taken at m^n
+        if (
+            d.limits.an_power_min_w > 0
+        ):  # the iterate is above the floor, so the tangent is taken at m^n
             assert float(p6.an_lb[j].value) == pytest.approx(np.sum(np.abs(mn[j]) ** 2), rel=1e-9)
         else:  # no floor: the constraint is switched off (0 >= 0)
             assert float(p6.an_lb[j].value) == 0.0
@@ -296,7 +299,7 @@ def test_p6_zero_an_with_a_floor_stays_feasible(setup):
     """m^n = 0 with a floor: the tangent 0 >= floor would be infeasible; the step still succeeds."""
     s, d = setup, setup.data
     floor = 0.3
-    data = dataclasses.replace(d, an_min_w=floor)
+    data = dataclasses.replace(d, limits=dataclasses.replace(d.limits, an_power_min_w=floor))
     it, wn, mn = perturbed_iterate(s, 3)
     it.W, it.M = lift(wn, np.zeros_like(mn))
     new, stats = s.p6.step(it, data)
@@ -329,7 +332,7 @@ def test_p6_vector_step_does_not_raise_phi(setup, seed):
     assert stats.ok, stats.status
     before, after = phi(it, d), phi(new, d)
     assert after <= before + 1e-6 * abs(before), (before, after)
-    assert np.all(np.real(np.einsum("jii->j", new.M)) >= d.an_min_w * (1 - 1e-6))
+    assert np.all(np.real(np.einsum("jii->j", new.M)) >= d.limits.an_power_min_w * (1 - 1e-6))
 
 
 def test_vector_steps_from_initial_iterate_do_not_raise_phi(setup):
@@ -345,7 +348,7 @@ def test_vector_round_p4_p5_p6_lowers_phi(setup):
     s, d = setup, setup.data
     it = s.base.copy()
     start = phi(it, d)
-    it, st4 = s.p4.step(it, d, v_prev=d.v_initial)
+    it, st4 = s.p4.step(it, d)
     assert st4.ok, st4.status
     for prob in (s.p5["log_sinr"], s.p6):
         it, stats = prob.step(it, d)
@@ -472,7 +475,7 @@ def test_an_above_the_floor_is_lowered_when_that_pays():
     assert lowered[1:].all()  # AN the eavesdropper cannot hear: less of it pays
     np.testing.assert_allclose(tr[lowered], 0.2, rtol=1e-12)
     np.testing.assert_allclose(tr[~lowered], 0.6, rtol=1e-12)
-    no_floor = dataclasses.replace(d, an_min_w=0.0)
+    no_floor = dataclasses.replace(d, limits=dataclasses.replace(d.limits, an_power_min_w=0.0))
     assert lowered_to_floor(it, no_floor) is it
 
 

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from ..scenario.schema import Disturbance
 
 CHUNK = 64  # slots drawn at a time: a long max_slots costs nothing until it is flown
+
+
+class Disturbances(Protocol):
+    """d(0), d(1), ... [m]: what a flight reads its disturbance from (an array works too)."""
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, i: int) -> np.ndarray: ...
 
 
 class DisturbanceSequence:
@@ -66,7 +76,7 @@ def true_disturbance(
     return DisturbanceSequence(model, slot_s, slots, seed)
 
 
-def forecast_disturbance(model: Disturbance, slot_s: float, truth: DisturbanceSequence):
+def forecast_disturbance(model: Disturbance, slot_s: float, truth: Disturbances) -> Disturbances:
     """What offline MPC plans against: zero, the model's mean, or the true sequence."""
     if model.forecast == "exact":
         return truth

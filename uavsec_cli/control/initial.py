@@ -6,7 +6,8 @@ import numpy as np
 
 from ..model.motion import propagate
 from ..model.power import cruise_speed
-from .case_data import CaseData, Iterate
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate
 
 AN_SHARE = 0.05  # initial AN power, as a share of the transmit budget, when no floor is set
 BEAM_SHARE = 0.5  # initial beams use half of what the budget leaves after AN
@@ -34,7 +35,7 @@ def max_ratio_beams(q, data: CaseData, an_power: float) -> tuple[np.ndarray, np.
     q (H, 3) slot-start positions -> W (H, K, N, N), M (H, N, N).
     """
     w = _matched(data.user_rows(q), data.user_steering(q))  # (H, K, N)
-    p_beam = BEAM_SHARE * max(data.p_tx_max_w - an_power, 0.0) / data.K
+    p_beam = BEAM_SHARE * max(data.limits.p_tx_max_w - an_power, 0.0) / data.K
     w = np.sqrt(p_beam) * w
     if data.P == 1:
         m = np.sqrt(an_power) * _matched(data.eve_row(q), data.eve_steering(q))  # (H, N)
@@ -61,21 +62,25 @@ def _matched(rows: np.ndarray, steering: np.ndarray) -> np.ndarray:
 
 
 def initial_iterate(q0, data: CaseData, slots: int | None = None) -> Iterate:
-    """Straight line at cruise speed, maximum-ratio beams, AN toward the eavesdropper."""
+    """Straight line at cruise speed, maximum-ratio beams, AN toward the eavesdropper.
+
+    It is the first plan of a flight, so the velocity before it is the case's v(-1).
+    """
     H = slots or data.horizon_slots
     v = straight_line_velocities(q0, data, H)
     q = propagate(q0, v, data.motion.slot_s)
-    an = max(data.an_min_w, AN_SHARE * data.p_tx_max_w)
+    an = max(data.limits.an_power_min_w, AN_SHARE * data.limits.p_tx_max_w)
     W, M = max_ratio_beams(q[:H], data, an)
-    return Iterate(q=q, v=v, W=W, M=M)
+    return Iterate(q=q, v=v, W=W, M=M, v_prev=data.v_initial.copy())
 
 
 def shifted(prev: Iterate, q0, data: CaseData) -> Iterate:
     """Warm start: the previous horizon shifted by one slot, the last slot repeated.
 
-    Positions are re-propagated from the measured q0, so a disturbance is seen.
+    Positions are re-propagated from the measured q0, so a disturbance is seen;
+    the velocity before the new horizon is the one just applied, ``prev.v[0]``.
     """
     v = np.vstack([prev.v[1:], prev.v[-1:]])
     W = np.concatenate([prev.W[1:], prev.W[-1:]])
     M = np.concatenate([prev.M[1:], prev.M[-1:]])
-    return Iterate(q=propagate(q0, v, data.motion.slot_s), v=v, W=W, M=M)
+    return Iterate(q=propagate(q0, v, data.motion.slot_s), v=v, W=W, M=M, v_prev=prev.v[0].copy())

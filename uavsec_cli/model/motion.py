@@ -9,12 +9,23 @@ import numpy as np
 
 @dataclass(frozen=True)
 class MotionLimits:
-    slot_s: float = 10.0  # t_c
-    v_max_mps: float = 120.0  # horizontal speed limit
-    u_max_mps: float = 30.0  # |v_z| limit (19c)
-    a_max_mps2: float = 8.0
-    z_min_m: float = 500.0
-    z_max_m: float = 900.0
+    """The motion limits (values: the scenario's ``[limits]``, whose keys these are)."""
+
+    slot_s: float  # t_c [s]
+    v_max_mps: float  # horizontal speed limit
+    u_max_mps: float  # |v_z| limit (19c)
+    a_max_mps2: float  # acceleration limit between slots
+    z_min_m: float  # altitude band [m]
+    z_max_m: float
+
+
+def next_position(q, v, slot_s: float, d) -> np.ndarray:
+    """q(i+1) = q(i) + v(i) t_c + d(i) (eq. 2): where one flown slot ends [m].
+
+    The flight advances by this, slot by slot; :func:`propagate` gives a
+    horizon's planned positions at once (summed, so it may differ in the last bit).
+    """
+    return np.asarray(q, dtype=float) + np.asarray(v, dtype=float) * slot_s + d
 
 
 def propagate(q0, velocities, slot_s: float, disturbances=None) -> np.ndarray:

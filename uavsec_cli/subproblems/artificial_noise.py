@@ -17,7 +17,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..control.case_data import CaseData, Iterate, principal
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate, principal
 from .base import (
     LN2,
     Subproblem,
@@ -118,7 +119,7 @@ class ArtificialNoiseProblem(Subproblem):
             invE.append(1.0 / (En * LN2))
             kapE.append(np.log2(En) + (e + 1.0) / (En * LN2) - 1.0 / LN2)
         u, _ = principal(it.M)  # (H, N)
-        U = data.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
+        U = data.mpc.rank1_penalty * np.einsum("ja,jb->jab", u, np.conj(u))
         p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
             H * (self.K + P), -1
         )
@@ -129,9 +130,11 @@ class ArtificialNoiseProblem(Subproblem):
         p["invE"].value = np.stack(invE, axis=1).reshape(H * P, self.K)
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, self.K)
         tr_W = np.real(np.einsum("jkii->j", it.W))
-        p["budget"].value = np.maximum(data.an_min_w, transmit_budget(it, data) - tr_W)
-        p["an_min"].value = data.an_min_w
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["budget"].value = np.maximum(data.limits.an_power_min_w, transmit_budget(it, data) - tr_W)
+        p["an_min"].value = data.limits.an_power_min_w
+        p["w_tx"].value = (
+            data.weights.transmit_power / data.limits.p_tx_max_w + data.mpc.rank1_penalty
+        )
         set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
@@ -141,10 +144,10 @@ class ArtificialNoiseProblem(Subproblem):
 
     def load_point(self, M: np.ndarray) -> None:
         """Assign M (H, N, N) and its traces to the variables, to evaluate the bounds there."""
-        N, K, P = self.N, self.K, self.P
+        N, K, P, A = self.N, self.K, self.P, self.par["A"].value
+        if A is None:
+            raise ValueError("load_point needs the parameters set (_set) first")
         for j in range(self.H):
             X = real_embedding(M[j])
             self.M[j].value = X
-            self.Z[j].value = self.par["A"].value[j * (K + P) : (j + 1) * (K + P)] @ X[
-                :, :N
-            ].flatten(order="F")
+            self.Z[j].value = A[j * (K + P) : (j + 1) * (K + P)] @ X[:, :N].flatten(order="F")

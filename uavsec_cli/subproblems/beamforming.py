@@ -23,9 +23,10 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ..control.case_data import CaseData, Iterate, principal
 from ..model.channel import gram
 from ..model.power import propulsion_power
+from ..problem.case_data import CaseData
+from ..problem.iterate import Iterate, principal
 from .base import (
     LN2,
     Subproblem,
@@ -43,7 +44,7 @@ from .base import (
 def transmit_budget(it: Iterate, data: CaseData) -> np.ndarray:
     """Per-slot cap on beams + AN [W]: min(p_tx_max, P_max - P(v_j)) (19f and the budget)."""
     fly = propulsion_power(it.v, data.propulsion)
-    return np.maximum(0.0, np.minimum(data.p_tx_max_w, data.p_max_w - fly))
+    return np.maximum(0.0, np.minimum(data.limits.p_tx_max_w, data.limits.p_max_w - fly))
 
 
 def normalised_channels(it: Iterate, data: CaseData) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -145,7 +146,7 @@ class BeamformingProblem(Subproblem):
                 - np.log2(f + 1.0)[:, None]
             )
         u, _ = principal(it.W)  # (H, K, N)
-        U = data.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
+        U = data.mpc.rank1_penalty * np.einsum("jka,jkb->jkab", u, np.conj(u))
         p["A"].value = real_rows(np.concatenate([Hk, *[G[:, None] for G in Gs]], axis=1)).reshape(
             H * (K + P), -1
         )
@@ -157,7 +158,9 @@ class BeamformingProblem(Subproblem):
         p["kapE"].value = np.stack(kapE, axis=1).reshape(H * P, K)
         tr_M = np.real(np.einsum("jii->j", it.M))
         p["budget"].value = np.maximum(0.0, transmit_budget(it, data) - tr_M)
-        p["w_tx"].value = data.w_transmit / data.p_tx_max_w + data.rank1_penalty
+        p["w_tx"].value = (
+            data.weights.transmit_power / data.limits.p_tx_max_w + data.mpc.rank1_penalty
+        )
         set_elastic_rate_parameters(p, data)
 
     def _extract(self, it: Iterate, data: CaseData) -> Iterate:
@@ -167,9 +170,11 @@ class BeamformingProblem(Subproblem):
 
     def load_point(self, W: np.ndarray) -> None:
         """Assign W (H, K, N, N) and its traces to the variables, to evaluate the bounds there."""
-        N = self.N
+        N, A = self.N, self.par["A"].value
+        if A is None:
+            raise ValueError("load_point needs the parameters set (_set) first")
         for j in range(self.H):
-            A_j = self.par["A"].value[j * (self.K + self.P) : (j + 1) * (self.K + self.P)]
+            A_j = A[j * (self.K + self.P) : (j + 1) * (self.K + self.P)]
             for r in range(self.K):
                 X = real_embedding(W[j, r])
                 self.W[j][r].value = X
