@@ -14,9 +14,10 @@ import runner_doubles as doubles
 from typer.main import get_command
 from typer.testing import CliRunner
 
-from uavsec_cli import cli_run, store
+from uavsec_cli import store
 from uavsec_cli.cli import app
-from uavsec_cli.cli_set import apply_overrides, parse_value
+from uavsec_cli.cli import run as cli_run
+from uavsec_cli.cli.overrides import apply_overrides, parse_value
 from uavsec_cli.errors import UsageError
 from uavsec_cli.records import CASES_COLUMNS
 from uavsec_cli.scenario import expand_cases, load_scenario

@@ -9,8 +9,10 @@ import pytest
 import runner_doubles as doubles
 from typer.testing import CliRunner
 
-from uavsec_cli import cli_run, runner, store
+from uavsec_cli import runner, store
 from uavsec_cli.cli import app
+from uavsec_cli.cli import run as cli_run
+from uavsec_cli.cli import tables as cli_tables
 from uavsec_cli.scenario import expand_cases, load_scenario, scenario_to_toml
 
 cli = CliRunner()
@@ -198,7 +200,7 @@ def test_show_rejects_a_non_results_folder(tmp_path, make):
 )
 def test_summary_line_reports_arrival_beside_the_status(rows, line):
     assert (
-        cli_run.status_counts(
+        cli_tables.status_counts(
             [dict(status=s, reached_goal=a, final_distance_m=d) for s, a, d in rows]
         )
         == line

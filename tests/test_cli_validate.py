@@ -10,7 +10,8 @@ import typer
 from typer.main import get_command
 from typer.testing import CliRunner
 
-from uavsec_cli.cli import app, load_or_exit
+from uavsec_cli.cli import app
+from uavsec_cli.cli.common import load_or_exit
 from uavsec_cli.scenario import expand_cases, load_scenario, parse_scenario, scenario_to_toml
 
 runner = CliRunner()

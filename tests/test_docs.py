@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from uavsec_cli.cli_keys import UndocumentedKey, iter_keys, reference_markdown, sections
+from uavsec_cli.cli.keys import UndocumentedKey, iter_keys, reference_markdown, sections
 from uavsec_cli.scenario import schema
 from uavsec_cli.scenario.schema import key
 

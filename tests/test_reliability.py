@@ -17,8 +17,9 @@ import pytest
 from oracle import recompute_slot
 from typer.testing import CliRunner
 
-from uavsec_cli import cli_run, store
+from uavsec_cli import store
 from uavsec_cli.cli import app
+from uavsec_cli.cli import tables as cli_tables
 from uavsec_cli.control import case_runner
 from uavsec_cli.records import TABLES
 from uavsec_cli.scenario import expand_cases, load_scenario
@@ -180,13 +181,17 @@ def test_impossible_demands_finish_infeasible_and_are_flagged(tmp_path, demand):
         "seed": 0,
         "status": case.status,
         "reached_goal": case.reached_goal,
-        **{k: case[k] for k in cli_run.SUMMARY_METRICS},
+        **{k: case[k] for k in cli_tables.SUMMARY_METRICS},
         "swept": {},
     }
-    table = cli_run.summary_table([row])
+    table = cli_tables.summary_table([row])
     status_cell = table.columns[3]._cells[0]
     assert str(status_cell) == "infeasible"
-    assert status_cell.style == cli_run.STATUS_STYLES["infeasible"] != cli_run.STATUS_STYLES["ok"]
+    assert (
+        status_cell.style
+        == cli_tables.STATUS_STYLES["infeasible"]
+        != cli_tables.STATUS_STYLES["ok"]
+    )
 
 
 # ----------------------------------------------------------------------------- solver failures

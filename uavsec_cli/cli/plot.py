@@ -6,34 +6,78 @@ gets that figure, ``OUT/fig4.png``; any other folder, or every folder with
 ``OUT/<folder name>/`` (trajectories, time series and, for a sweep, the case
 metrics against the swept keys).
 
-:mod:`uavsec_cli.cli` registers :func:`plot` on its ``app``. Exit codes:
-0 when at least one figure was written; 2 for bad input (RESULTS_DIR missing
-or holding no results, a bad option, or nothing could be drawn), one line on
-stderr; 1 when drawing failed unexpectedly (traceback in
-``<results folder>/logs/plot-error.log``).
+Each figure tried has a typed outcome: :class:`Written` (a file),
+:class:`Skipped` (nothing to draw, with the reason) or :class:`Failed` (a
+drawing bug, its traceback logged). Exit codes: 0 when at least one figure
+was written; 2 for bad input (RESULTS_DIR missing or holding no results, a
+bad option, or nothing could be drawn), one line on stderr; 1 when drawing
+failed unexpectedly (traceback in ``<results folder>/logs/plot-error.log``).
 """
 
 from __future__ import annotations
 
-import traceback
+from collections.abc import Iterable
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 from rich.text import Text
 
-FORMATS = ("png", "pdf")
-EXIT_INTERNAL = 1
+from ..scenario.loader import FIGURES
+from .common import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    PLOT_ERROR_LOG,
+    check_out_folder,
+    exit_on_bad_input,
+    fail_bad_input,
+    log_traceback,
+    stdout_console,
+)
+
+if TYPE_CHECKING:  # pandas and matplotlib: imported only when something is drawn
+    from ..plots.data import ResultSet
 
 
-@dataclass
+class PlotFormat(StrEnum):
+    """``--format``: the file format of the figures."""
+
+    png = "png"
+    pdf = "pdf"
+
+
+# ``--figure``: the paper's figures, from the loader (mypy cannot list them).
+PaperFigure = StrEnum("PaperFigure", [(f, f) for f in FIGURES])  # type: ignore[misc]
+
+
+@dataclass(frozen=True)
 class Written:
+    """A figure drawn and saved."""
+
     figure: str
     source: Path
     n_cases: int
     path: Path
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A figure not drawn, and why (no results, nothing that flew); told on stderr as it is."""
+
+    message: str
+
+
+@dataclass(frozen=True)
+class Failed:
+    """A figure whose drawing raised: the one line for stderr (the traceback is logged)."""
+
+    message: str
+
+
+PlotOutcome = Written | Skipped | Failed
 
 
 def _scenario_hint(figure: str) -> str:
@@ -45,17 +89,10 @@ def _output_name(figure: str, root: Path, first: bool, fmt: str) -> str:
     return f"{figure}.{fmt}" if first else f"{figure}-{root.name}.{fmt}"
 
 
-def _log_failure(root: Path, figure: str) -> Path | None:
-    """Write the current traceback to ``<root>/logs/plot-error.log``; None if impossible."""
-    from uavsec_cli import store
-
-    path = root / store.LOG_DIR / "plot-error.log"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        store.atomic_write_text(path, f"uavsec plot: {figure}\n{traceback.format_exc()}")
-    except OSError:
-        return None
-    return path
+def _failed(root: Path, figure: str, what: str, exc: Exception) -> Failed:
+    """The outcome of a drawing bug, its traceback written to the folder's plot-error.log."""
+    where = log_traceback(root, PLOT_ERROR_LOG, head=f"uavsec plot: {figure}\n")
+    return Failed(f"internal failure drawing {what}: {type(exc).__name__}: {exc} ({where})")
 
 
 def plot(
@@ -68,10 +105,9 @@ def plot(
         ),
     ],
     figure: Annotated[
-        str | None,
+        PaperFigure | None,
         typer.Option(
             "--figure",
-            metavar="figN",
             show_default=False,
             help="Draw only this paper figure (fig2 ... fig9); default: each folder's figure, "
             "or its standard report if it names none.",
@@ -87,79 +123,69 @@ def plot(
     out: Annotated[Path, typer.Option("--out", help="Folder the figures are written to.")] = Path(
         "figures"
     ),
-    fmt: Annotated[str, typer.Option("--format", metavar="png|pdf", help="File format.")] = "png",
+    fmt: Annotated[PlotFormat, typer.Option("--format", help="File format.")] = PlotFormat.png,
 ) -> None:
     """Draw figures from stored results: the paper's (OUT/figN.png) or a standard report (OUT/<name>/)."""
-    from uavsec_cli import cli
-    from uavsec_cli.plots import data as plot_data
-    from uavsec_cli.plots.data import FIGURES
+    from ..plots import data as plot_data
 
-    if figure is not None and figure not in FIGURES:
-        cli.fail_bad_input(f"--figure: must be one of {', '.join(FIGURES)}, got {figure!r}")
     if figure is not None and report:
-        cli.fail_bad_input("--figure and --report exclude each other")
-    if fmt not in FORMATS:
-        cli.fail_bad_input(f"--format: must be png or pdf, got {fmt!r}")
-    if out.exists() and not out.is_dir():
-        cli.fail_bad_input(f"--out {out}: exists and is not a folder")
-    with cli.exit_on_bad_input():
+        fail_bad_input("--figure and --report exclude each other")
+    check_out_folder(out)
+    with exit_on_bad_input():
         cat = plot_data.catalogue(results_dir)
 
-    notes: list[str] = []
-    written: list[Written] = []
-    failed: list[str] = []
-
-    def collect(outcomes) -> None:
-        for outcome in outcomes:
-            if isinstance(outcome, Written):
-                written.append(outcome)
-            elif outcome.startswith("internal"):
-                failed.append(outcome)
-            else:
-                notes.append(outcome)
-
+    outcomes: list[PlotOutcome] = []
     if report:
         folders = sorted({p for ps in cat.by_figure.values() for p in ps} | set(cat.unnamed))
         for root in folders:
-            collect(_draw_report(root, out, fmt))
+            outcomes += _draw_report(root, out, str(fmt))
     else:
         # The paper's figures missing from a folder of them are listed; a folder
         # with no paper figure at all (a user's own results) is not told about them.
-        wanted = [figure] if figure else list(FIGURES) if cat.by_figure else []
+        wanted = [str(figure)] if figure else list(FIGURES) if cat.by_figure else []
         for fig_id in wanted:
             if not cat.folders(fig_id):
-                notes.append(
-                    f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})"
+                outcomes.append(
+                    Skipped(f"{fig_id}: no results in {results_dir} (run {_scenario_hint(fig_id)})")
                 )
             for n, root in enumerate(cat.folders(fig_id)):
-                collect([_draw_one(fig_id, root, out, _output_name(fig_id, root, n == 0, fmt))])
+                name = _output_name(fig_id, root, n == 0, str(fmt))
+                outcomes.append(_draw_one(fig_id, root, out, name))
         if figure is None:
             for root in cat.unnamed:
-                collect(_draw_report(root, out, fmt))
+                outcomes += _draw_report(root, out, str(fmt))
+    _finish(outcomes)
 
-    for line in notes + failed:
-        typer.echo(
-            line if line.startswith(("note:", "fig", "report")) else f"error: {line}", err=True
-        )
+
+def _finish(outcomes: Iterable[PlotOutcome]) -> None:
+    """Tell the reasons (skipped first, then failures), list what was written, and exit."""
+    outcomes = list(outcomes)
+    written = [o for o in outcomes if isinstance(o, Written)]
+    skipped = [o for o in outcomes if isinstance(o, Skipped)]
+    failed = [o for o in outcomes if isinstance(o, Failed)]
+    for note in skipped:
+        typer.echo(note.message, err=True)
+    for failure in failed:
+        typer.echo(f"error: {failure.message}", err=True)
     if written:
         _print_written(written)
     if failed:
         raise typer.Exit(EXIT_INTERNAL)
     if not written:
-        raise typer.Exit(cli.EXIT_BAD_INPUT)
+        raise typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(root: Path, what: str):
-    """The results of one folder, or a one-line reason why there is nothing to draw."""
-    from uavsec_cli.plots import data as plot_data
+def _load(root: Path, what: str) -> ResultSet | Skipped:
+    """The results of one folder, or why there is nothing to draw."""
+    from ..plots import data as plot_data
 
     try:
         results = plot_data.load_results(root)
     except plot_data.PlotInputError as err:
-        return f"{what}: {root}: {err}"
+        return Skipped(f"{what}: {root}: {err}")
     if results.drawable.empty:
         reason = "no complete case" if results.cases.empty else "no case that flew (all failed)"
-        return f"{what}: {root}: {reason}; nothing to draw"
+        return Skipped(f"{what}: {root}: {reason}; nothing to draw")
     if results.n_missing:  # said at once, on stderr: the figure may change when the run completes
         m = results.n_expected
         typer.echo(
@@ -170,12 +196,12 @@ def _load(root: Path, what: str):
     return results
 
 
-def _draw_report(root: Path, out: Path, fmt: str) -> list[Written | str]:
+def _draw_report(root: Path, out: Path, fmt: str) -> list[PlotOutcome]:
     """The standard report of one folder, in ``OUT/<folder name>/``."""
-    from uavsec_cli.plots import figures, report
+    from ..plots import figures, report
 
     results = _load(root, "report")
-    if isinstance(results, str):
+    if isinstance(results, Skipped):
         return [results]
     try:
         drawn = report.draw_report(results)
@@ -191,36 +217,26 @@ def _draw_report(root: Path, out: Path, fmt: str) -> list[Written | str]:
             for name, fig in drawn.items()
         ]
     except Exception as exc:  # a drawing bug must not hide the other folders
-        log = _log_failure(root, "report")
-        where = f"traceback in {log}" if log else "could not write the traceback log"
-        return [
-            f"internal failure drawing the report of {root}: {type(exc).__name__}: {exc} ({where})"
-        ]
+        return [_failed(root, "report", f"the report of {root}", exc)]
 
 
-def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> Written | str:
-    """Draw one figure from one folder: what was written, or a one-line reason why not."""
-    from uavsec_cli.plots import figures
+def _draw_one(fig_id: str, root: Path, out: Path, name: str) -> PlotOutcome:
+    """Draw one figure from one folder: what was written, or why not."""
+    from ..plots import figures
 
     results = _load(root, fig_id)
-    if isinstance(results, str):
+    if isinstance(results, Skipped):
         return results
     try:
         fig = figures.draw(fig_id, results)
         out.mkdir(parents=True, exist_ok=True)
         path = figures.save(fig, out / name)
     except Exception as exc:  # a drawing bug must not hide the other figures
-        log = _log_failure(root, fig_id)
-        where = f"traceback in {log}" if log else "could not write the traceback log"
-        return (
-            f"internal failure drawing {fig_id} from {root}: {type(exc).__name__}: {exc} ({where})"
-        )
+        return _failed(root, fig_id, f"{fig_id} from {root}", exc)
     return Written(fig_id, root, len(results.drawable), path)
 
 
 def _print_written(written: list[Written]) -> None:
-    from uavsec_cli import cli
-
     table = Table(title="figures written")
     table.add_column("figure", no_wrap=True)
     table.add_column("from", overflow="fold")
@@ -228,7 +244,7 @@ def _print_written(written: list[Written]) -> None:
     table.add_column("file", overflow="fold")
     for w in written:
         table.add_row(Text(w.figure), Text(str(w.source)), Text(str(w.n_cases)), Text(str(w.path)))
-    console = cli.stdout_console()
+    console = stdout_console()
     if not console.is_terminal:
         console.width = max(console.width, 120)
     console.print(table)

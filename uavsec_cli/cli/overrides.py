@@ -25,9 +25,9 @@ import difflib
 import tomllib
 from collections.abc import Sequence
 
-from .errors import UsageError
-from .scenario import Scenario, parse_scenario, scenario_to_dict
-from .scenario.loader import SWEEPABLE, USERS_COUNT
+from ..errors import UsageError
+from ..scenario import Scenario, parse_scenario, scenario_to_dict
+from ..scenario.loader import SWEEPABLE, USERS_COUNT
 
 TOP_LEVEL = ("name", "figure", "methods", "seeds")
 SETTABLE = (*TOP_LEVEL, *SWEEPABLE)

@@ -25,7 +25,9 @@ from typing import Annotated
 
 import typer
 
-from .scenario import loader, schema
+from .. import formatting
+from ..scenario import loader, schema
+from .common import fail_bad_input
 
 GENERATED_BY = "uavsec keys"
 
@@ -95,18 +97,14 @@ def _toml(value) -> str:
     return str(value)
 
 
-def _number(x: float) -> str:
-    return f"{x:g}"
-
-
 def _rule(meta: typing.Mapping, kind: str) -> str:
     """The allowed values of one key, from its metadata."""
     parts = []
     each = "each " if kind.startswith("list") else ""
     if meta.get("gt") is not None:
-        parts.append(f"{each}> {_number(meta['gt'])}")
+        parts.append(f"{each}> {formatting.short(float(meta['gt']))}")
     if meta.get("ge") is not None:
-        parts.append(f"{each}≥ {_number(meta['ge'])}")
+        parts.append(f"{each}≥ {formatting.short(float(meta['ge']))}")
     if meta.get("choices"):
         parts.append(" \\| ".join(f'"{c}"' for c in meta["choices"]))
     if meta.get("decibel"):
@@ -340,18 +338,18 @@ def keys(
     ] = None,
 ) -> None:
     """Print the reference of every scenario key: type, unit, default, allowed values, meaning."""
-    from uavsec_cli import cli, store
+    from .. import store
 
     text = reference_markdown()
     if out is None:
         typer.echo(text, nl=False)
         return
     if out.is_dir():
-        cli.fail_bad_input(f"--out {out}: is a folder; give a file name")
+        fail_bad_input(f"--out {out}: is a folder; give a file name")
     try:
         store.atomic_write_text(out, text)
     except OSError as err:
-        cli.fail_bad_input(f"--out {out}: cannot write: {err.strerror or err}")
+        fail_bad_input(f"--out {out}: cannot write: {err.strerror or err}")
     typer.echo(f"wrote {out}")
 
 

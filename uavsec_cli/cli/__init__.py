@@ -1,0 +1,10 @@
+"""The ``uavsec`` command line: validate, keys, run, show, plot (one module per command).
+
+:mod:`.app` holds the Typer app and registers the commands; :mod:`.common`
+the exit codes, the console, the bad-input exits and the error logs that
+every command shares. The console entry point is ``uavsec_cli.cli:app``.
+"""
+
+from .app import app
+
+__all__ = ["app"]

@@ -1,0 +1,329 @@
+"""The ``uavsec run`` command: run every case of a scenario into the result store.
+
+Exit codes: 0 success, 2 bad input (one line on stderr, nothing written),
+1 internal failure (traceback in ``<out>/<name>/logs/error.log``), 130 Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any, NoReturn
+
+import typer
+
+from ..scenario import Case, Scenario
+from ..scenario.schema import SOLVER_METHODS
+from .common import (
+    EXIT_INTERRUPTED,
+    RUN_ERROR_LOG,
+    check_out_folder,
+    exit_on_bad_input,
+    fail_bad_input,
+    fail_internal,
+    load_or_exit,
+    log_traceback,
+    print_lines,
+    print_table,
+)
+from .tables import status_counts, summary_table
+
+CASE_FN_PATH = "uavsec_cli.control.case_runner.run_case"
+GB = 2**30
+MEMORY_MARGIN_GB = 1.0  # kept free of the workers' limits for this process and the system
+
+
+class Executor(StrEnum):
+    """``--executor``: where the cases run."""
+
+    local = "local"
+    dask = "dask"
+
+
+# ``--method``: the values of ``solver.method``, from the schema (mypy cannot list them).
+SolverMethod = StrEnum("SolverMethod", [(m, m) for m in SOLVER_METHODS])  # type: ignore[misc]
+
+
+def load_case_fn() -> Any:
+    """The production case function, as a reference that is imported where cases run.
+
+    Workers import it (their fork server has already); this process does
+    only when it runs cases itself (``--workers 1``).
+    """
+    import importlib.util
+
+    from ..runner import CaseFnRef
+
+    module, name = CASE_FN_PATH.rsplit(".", 1)
+    if importlib.util.find_spec(module) is None:
+        raise ModuleNotFoundError(f"No module named {module!r}")
+    return CaseFnRef(module, name)
+
+
+def machine_memory_gb() -> float | None:
+    """Physical memory of this machine [GB], None if unknown."""
+    import os
+
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / GB
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def default_max_memory_gb(workers: int) -> float | None:
+    """The machine's memory, less a margin, shared by the workers [GB]; None if unknown."""
+    total = machine_memory_gb()
+    if total is None:
+        return None
+    return max(0.5, (total - MEMORY_MARGIN_GB) / workers)
+
+
+def _case_fn_or_exit() -> Any:
+    """:func:`load_case_fn`, or exit 1 with a clear message if the controller is missing."""
+    try:
+        return load_case_fn()
+    except ImportError as exc:
+        fail_internal(f"the controller {CASE_FN_PATH} is not available ({exc})")
+
+
+def _interrupted(root: Path, cases: Sequence[Case]) -> NoReturn:
+    """Report how much of an interrupted sweep is stored, and exit 130."""
+    from .. import store
+
+    done = len(store.completed_case_ids(root) & {c.case_id for c in cases}) if root.is_dir() else 0
+    typer.echo(
+        f"interrupted: {done} of {len(cases)} cases stored in {root}; "
+        "run the same command again to resume",
+        err=True,
+    )
+    raise typer.Exit(EXIT_INTERRUPTED)
+
+
+def _solver_overrides(scenario: Scenario, rebuild: bool, method: str | None) -> Scenario:
+    """Apply ``--rebuild`` ([solver] reuse = false) and ``--method`` to the loaded scenario."""
+    solver = scenario.solver
+    if method is not None:
+        solver = dataclasses.replace(solver, method=str(method))
+    if rebuild:
+        solver = dataclasses.replace(solver, reuse=False)
+    return dataclasses.replace(scenario, solver=solver)
+
+
+def _prepare(
+    scenario_path: Path,
+    out: Path,
+    rebuild: bool = False,
+    method: str | None = None,
+    sets: Sequence[str] = (),
+) -> tuple[Scenario, list[Case], str]:
+    """Load, validate and expand the scenario, ``--set`` applied; exit 2 on bad input. Writes nothing."""
+    from ..scenario.loader import expand_cases, scenario_to_toml
+    from .overrides import apply_overrides, overrides_comment
+
+    scenario = load_or_exit(scenario_path)
+    with exit_on_bad_input():
+        scenario = apply_overrides(scenario, sets, str(scenario_path))
+    scenario = _solver_overrides(scenario, rebuild, method)
+    with exit_on_bad_input():
+        cases = expand_cases(scenario)
+        text = overrides_comment(sets) + scenario_to_toml(scenario)
+    check_out_folder(out)
+    return scenario, cases, text
+
+
+def run(
+    scenario: Annotated[
+        Path,
+        typer.Argument(
+            metavar="SCENARIO.toml", show_default=False, help="The scenario file to run."
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", help="Parent folder of the results; they go to OUT/<scenario name>/."
+        ),
+    ] = Path("results"),
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="Worker processes; a case "
+            "whose worker dies (out of memory, a solver crash) is "
+            "stored as failed and the others go on. 1 runs the "
+            "cases in this process, with a per-case slot bar.",
+        ),
+    ] = 2,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Rerun cases that are already stored (default: skip them, so a rerun resumes).",
+        ),
+    ] = False,
+    executor: Annotated[
+        Executor,
+        typer.Option(
+            "--executor",
+            help="Where cases run: local processes (--workers), "
+            "or the Dask cluster at --scheduler.",
+        ),
+    ] = Executor.local,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="The Dask scheduler, e.g. tcp://host:8786 (with --executor dask).",
+            show_default=False,
+        ),
+    ] = None,
+    rebuild: Annotated[
+        bool,
+        typer.Option(
+            "--rebuild",
+            help="Rebuild every convex problem "
+            "before each solve, as MATLAB CVX does (solver.reuse "
+            "= false): the baseline for benchmarks.",
+        ),
+    ] = False,
+    method: Annotated[
+        SolverMethod | None,
+        typer.Option(
+            "--method",
+            help="Beam/AN solver: the paper's SDPs, or the rank-one vector SCA (solver.method).",
+            show_default=False,
+        ),
+    ] = None,
+    sets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="KEY=VALUE",
+            show_default=False,
+            help="Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
+            "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`). The results still "
+            "go to OUT/<name>/, replacing cases the changed scenario no longer has: add "
+            "--set name=NEW to keep them apart.",
+        ),
+    ] = None,
+    max_memory: Annotated[
+        float | None,
+        typer.Option(
+            "--max-memory",
+            metavar="GB",
+            show_default=False,
+            help="Memory (address space) allowed per case; a case that needs more is stored as "
+            "failed (MemoryError). If not given, each case may use the machine's memory less "
+            "1 GB, divided by --workers (local executor only).",
+        ),
+    ] = None,
+) -> None:
+    """Run every case of a scenario and store the results (Parquet); print a summary."""
+    from ..sigint import sigint_to_main
+
+    with sigint_to_main():  # first, so that every thread started later blocks SIGINT
+        if executor == Executor.local and workers > 1:
+            from .. import pool
+
+            pool.prestart()  # workers' imports overlap with this process's own
+        _check_executor(executor, scheduler)  # may import distributed (and numpy)
+        limit = _max_memory_bytes(max_memory, workers, executor)
+        _run(
+            scenario,
+            out,
+            workers,
+            force,
+            executor,
+            scheduler,
+            rebuild,
+            None if method is None else str(method),
+            tuple(sets or ()),
+            limit,
+        )
+
+
+def _max_memory_bytes(max_memory: float | None, workers: int, executor: Executor) -> int | None:
+    """``--max-memory`` in bytes, or its default; exit 2 if it is not a positive number.
+
+    On Dask the workers' machines are not this one: only an explicit value applies.
+    """
+    if max_memory is not None and not (math.isfinite(max_memory) and max_memory > 0):
+        fail_bad_input(f"--max-memory: must be a positive number of GB, got {max_memory!r}")
+    if max_memory is None:
+        max_memory = default_max_memory_gb(workers) if executor == Executor.local else None
+    return None if max_memory is None else int(max_memory * GB)
+
+
+def _check_executor(executor: Executor, scheduler: str | None) -> None:
+    """``--executor`` and ``--scheduler`` go together; exit 2 (nothing written) if not."""
+    from ..runner import DASK_MISSING, dask_available
+
+    if executor == Executor.dask and not scheduler:
+        fail_bad_input("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    if executor != Executor.dask and scheduler is not None:
+        fail_bad_input("--scheduler is only used with --executor dask")
+    if executor == Executor.dask and not dask_available():
+        fail_bad_input(DASK_MISSING)
+
+
+def _run(
+    scenario: Path,
+    out: Path,
+    workers: int,
+    force: bool,
+    executor: Executor = Executor.local,
+    scheduler: str | None = None,
+    rebuild: bool = False,
+    method: str | None = None,
+    sets: Sequence[str] = (),
+    max_memory: int | None = None,
+) -> None:
+    """The body of :func:`run`."""
+    from .. import store
+    from ..control.estimate import case_cost
+    from ..runner import run_sweep
+
+    prepared = None
+    try:
+        scenario_obj, cases, text = prepared = _prepare(scenario, out, rebuild, method, sets)
+        case_fn = _case_fn_or_exit()
+        root = store.results_dir(out, scenario_obj.name)
+        with exit_on_bad_input():  # the folder is in use by another run
+            rows = run_sweep(
+                scenario_obj,
+                cases,
+                out,
+                case_fn,
+                workers=workers,
+                force=force,
+                progress=True,
+                scenario_text=text,
+                label=str(root),
+                executor=str(executor),
+                scheduler=scheduler,
+                max_memory=max_memory,
+                cost=case_cost,
+            )
+    except KeyboardInterrupt:
+        if prepared is None:
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        _interrupted(store.results_dir(out, prepared[0].name), prepared[1])
+    except typer.Exit:
+        raise
+    except Exception as exc:  # internal failure: traceback to the log, one line to stderr
+        where = log_traceback(
+            store.results_dir(out, prepared[0].name) if prepared else out, RUN_ERROR_LOG
+        )
+        fail_internal(f"internal failure: {type(exc).__name__}: {exc} ({where})")
+    print_table(summary_table(rows, title=scenario_obj.name))
+    line = status_counts(rows)
+    resumed = sum(bool(r.get("resumed")) for r in rows)
+    if resumed:
+        line += f" ({resumed} marked * were stored by an earlier run)"
+    print_lines(f"results in {root}")
+    print_lines(line)

@@ -1,0 +1,61 @@
+"""The ``uavsec validate`` command: check a scenario file, print it resolved and its cases."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .. import formatting
+from ..scenario import Scenario, expand_cases, scenario_to_toml
+from ..scenario.schema import eavesdropper_regions
+from .common import load_or_exit, print_lines, stdout_console
+from .tables import cases_table
+
+
+def validate(
+    scenario: Annotated[
+        Path,
+        typer.Argument(
+            metavar="SCENARIO.toml", help="The scenario file to check.", show_default=False
+        ),
+    ],
+    explain: Annotated[
+        bool,
+        typer.Option(
+            "--explain", help="Comment every key with its unit and meaning (docs/scenarios.md)."
+        ),
+    ] = False,
+) -> None:
+    """Check a scenario file; print its resolved form and its cases."""
+    resolved = load_or_exit(scenario)
+    cases = expand_cases(resolved)
+    text = scenario_to_toml(resolved)
+    if explain:
+        from .keys import explain_toml
+
+        text = explain_toml(text)
+    typer.echo(text, nl=False)
+    stdout_console().print(cases_table(cases, title="cases"))
+    print_lines(placement_lines(resolved))
+    print_lines(formatting.plural(len(cases), "case"))
+
+
+def placement_lines(scenario: Scenario) -> str:
+    """Which users and which eavesdropper the cases use (those of the file: there are no defaults)."""
+    users = ", ".join(formatting.exact(u.position_m) for u in scenario.users)
+    lines = [f"users in force: {len(scenario.users)} at {users} m (ground x, y)"]
+    counts = dict(scenario.sweep).get("users.count")
+    if counts:
+        lines.append(
+            "users.count sweeps the first " + ", ".join(str(c) for c in counts) + " of them"
+        )
+    for n, region in enumerate(eavesdropper_regions(scenario)):
+        radius = (
+            f", within {formatting.exact(region.error_radius_m)} m"
+            if region.error_radius_m > 0
+            else ""
+        )
+        lines.append(f"eavesdropper {n + 1} at {formatting.exact(region.position_m)} m{radius}")
+    return "\n".join(lines)
