@@ -12,11 +12,13 @@ from pathlib import Path
 import pytest
 
 from uavsec_cli.cli.keys import UndocumentedKey, iter_keys, reference_markdown, sections
+from uavsec_cli.records import SCHEMA
 from uavsec_cli.scenario import schema
 from uavsec_cli.scenario.schema import key
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "docs" / "scenarios.md"
+RESULTS = ROOT / "docs" / "results.md"
 
 
 def test_the_committed_key_reference_is_the_generated_one():
@@ -153,3 +155,31 @@ def test_relative_links_point_to_files_that_exist(doc):
         if "://" in target or target.startswith("mailto:"):
             continue
         assert (path.parent / target).exists(), f"{doc} links to {target}, which does not exist"
+
+
+def _documented_columns(table: str) -> dict[str, str]:
+    """Column name -> unit cell of the table of ``table`` in docs/results.md ("" for "—")."""
+    text = RESULTS.read_text("utf-8")
+    section = re.search(rf"^## `{table}`: .*?(?=^## |\Z)", text, re.M | re.S)
+    assert section, f"docs/results.md has no section ## `{table}`"
+    units = {}
+    for line in section.group(0).splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 3 or not line.startswith("| `"):
+            continue
+        for name in re.findall(r"`([^`]+)`", cells[0]):
+            units[name] = "" if cells[1] == "—" else cells[1]
+    return units
+
+
+@pytest.mark.parametrize("table", list(SCHEMA))
+def test_every_column_of_the_schema_is_in_docs_results_with_its_unit(table):
+    documented = _documented_columns(table)
+    for column in SCHEMA[table].columns:
+        assert column.name in documented, f"docs/results.md, {table}: no row for {column.name}"
+        assert documented[column.name] == column.unit, (
+            f"docs/results.md, {table}.{column.name}: unit {documented[column.name]!r}, "
+            f"records.py says {column.unit!r}"
+        )
+    unknown = set(documented) - set(SCHEMA[table].names)
+    assert not unknown, f"docs/results.md, {table}: rows for columns that do not exist: {unknown}"

@@ -1,4 +1,11 @@
-"""What one finished case hands to the store (docs/results.md).
+"""The result tables' schema, and what one finished case hands to the store (docs/results.md).
+
+The one owner of the tables' facts: their names, and per column its Arrow
+type, unit and readable label (:data:`SCHEMA`), and the columns ``uavsec run``
+summarises. The store makes the Arrow schemas from it, the command line its
+headers; tests/test_docs.py checks that docs/results.md lists every column
+with this unit. Nothing here imports pyarrow: the controller, which fills a
+:class:`CaseResult`, imports this module in the workers.
 
 The controller fills a :class:`CaseResult`; the store writes it. Neither knows
 the other: this module is the contract between them.
@@ -7,103 +14,207 @@ the other: this module is the contract between them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
-# Column order of each table (units and meanings: docs/results.md). Swept keys are extra
-# columns of ``cases`` (named by the dotted key, e.g. "mpc.horizon").
-CASES_COLUMNS = (
-    "case_id",
-    "method",
-    "seed",
-    "status",
+
+class ArrowType(StrEnum):
+    """The Arrow type of a column, by its Arrow name (:mod:`uavsec_cli.store` makes the types)."""
+
+    STRING = "string"
+    INT64 = "int64"
+    FLOAT64 = "double"
+    BOOL = "bool"
+    FLOAT64_LIST = "list<double>"  # vectors: beams, positions of several eavesdroppers
+
+
+STR, I64, F64, BOOL, F64_LIST = (
+    ArrowType.STRING,
+    ArrowType.INT64,
+    ArrowType.FLOAT64,
+    ArrowType.BOOL,
+    ArrowType.FLOAT64_LIST,
+)
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a result table: its name, Arrow type, unit and readable label.
+
+    ``unit`` is written as in docs/results.md ("" for none); ``label`` is the
+    short header the command line prints (default: the name), with the unit
+    in brackets after it (:attr:`header`).
+    """
+
+    name: str
+    type: ArrowType
+    unit: str = ""
+    label: str = ""
+
+    @property
+    def header(self) -> str:
+        """``"final dist [m]"``: the label and its unit; the name when there is no label."""
+        if not self.label:
+            return self.name
+        return (
+            self.label
+            if not self.unit or self.unit == self.label
+            else f"{self.label} [{self.unit}]"
+        )
+
+
+@dataclass(frozen=True)
+class Table:
+    """One result table: its name, its columns in order and the keys its rows sort by."""
+
+    name: str
+    columns: tuple[Column, ...]
+    sort_keys: tuple[str, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.columns)
+
+    def column(self, name: str) -> Column:
+        """The column called ``name``; KeyError if the table has none."""
+        for c in self.columns:
+            if c.name == name:
+                return c
+        raise KeyError(f"table {self.name!r} has no column {name!r}")
+
+
+C = Column
+BPS = "bps/Hz"
+
+# Table names: the folders of a results folder (docs/results.md).
+CASES, SLOTS, USERS, ITERATIONS = "cases", "slots", "users", "iterations"
+
+# Column order of each table (units and meanings: docs/results.md, docs/uncertainty.md).
+# Swept keys are extra columns of ``cases`` (named by the dotted key, e.g. "mpc.horizon").
+CASES_TABLE = Table(
+    CASES,
+    (
+        C("case_id", STR),
+        C("method", STR),
+        C("seed", I64),
+        C("status", STR),
+        C("n_slots", I64, "slots", "slots"),
+        C("reached_goal", BOOL, label="arrived"),
+        C("final_distance_m", F64, "m", "final dist"),
+        C("mean_secrecy_bps_hz", F64, BPS, "mean secrecy"),
+        C("mean_total_power_w", F64, "W", "mean total power"),
+        C("mean_transmit_power_w", F64, "W", "mean tx power"),
+        C("energy_j", F64, "J", "energy"),
+        C("wall_s", F64, "s", "wall"),
+        C("solver_s", F64, "s", "solver"),
+        C("method_solver", STR),  # [solver] method: "sdp" | "vector"
+        # Eavesdroppers (docs/uncertainty.md): the design, the true positions, and what leaked.
+        C("robust_design", BOOL),
+        C("n_eavesdroppers", I64),
+        C("n_protected", I64),
+        C("eve_true_x_m", F64_LIST, "m"),
+        C("eve_true_y_m", F64_LIST, "m"),
+        C("mean_secrecy_true_bps_hz", F64, BPS),
+        C("mean_eve_rate_true_bps_hz", F64, BPS),
+        C("mean_secrecy_worst_bps_hz", F64, BPS),
+        C("mean_eve_rate_worst_bps_hz", F64, BPS),
+        C("eve_outage_fraction", F64),
+        C("max_eve_gap_bps_hz", F64, BPS),
+        C("peak_rss_mb", F64, "MB"),  # peak resident memory of the process that ran the case
+    ),
+    ("case_id",),
+)
+SLOTS_TABLE = Table(
+    SLOTS,
+    (
+        C("case_id", STR),
+        C("slot", I64),
+        C("t_s", F64, "s"),
+        C("x_m", F64, "m"),
+        C("y_m", F64, "m"),
+        C("z_m", F64, "m"),
+        C("vx_mps", F64, "m/s"),
+        C("vy_mps", F64, "m/s"),
+        C("vz_mps", F64, "m/s"),
+        C("dx_m", F64, "m"),
+        C("dy_m", F64, "m"),
+        C("dz_m", F64, "m"),
+        C("dist_to_goal_m", F64, "m"),
+        C("p_fly_w", F64, "W"),
+        C("p_tx_w", F64, "W"),
+        C("p_an_w", F64, "W"),
+        C("p_total_w", F64, "W"),
+        C("secrecy_sum_bps_hz", F64, BPS),
+        C("feasible", BOOL),
+        C("max_violation", F64, "bps/Hz or W"),
+        C("inner_iterations", I64),
+        C("step_wall_s", F64, "s"),
+        C("solver_s", F64, "s"),
+        # "ok" if every solve of the slot succeeded, else its failures: "P5@2: failed: ..."
+        C("status", STR),
+        C("w_re", F64_LIST, "√W"),
+        C("w_im", F64_LIST, "√W"),
+        C("m_re", F64_LIST, "√W"),
+        C("m_im", F64_LIST, "√W"),
+        # Eavesdroppers (docs/uncertainty.md): the design's worst protected point, the true
+        # positions, the worst point of the measuring grid of every disc, and the outage flag.
+        C("eve_rate_design_bps_hz", F64, BPS),
+        C("eve_rate_true_bps_hz", F64, BPS),
+        C("eve_rate_true_each_bps_hz", F64_LIST, BPS),
+        C("secrecy_true_bps_hz", F64, BPS),
+        C("eve_rate_worst_bps_hz", F64, BPS),
+        C("secrecy_worst_bps_hz", F64, BPS),
+        C("eve_outage", BOOL),
+    ),
+    ("case_id", "slot"),
+)
+USERS_TABLE = Table(
+    USERS,
+    (
+        C("case_id", STR),
+        C("slot", I64),
+        C("user", I64),
+        C("rate_bps_hz", F64, BPS),
+        C("eve_rate_bps_hz", F64, BPS),
+        C("secrecy_bps_hz", F64, BPS),
+        C("rank1_gap", F64),
+    ),
+    ("case_id", "slot", "user"),
+)
+ITERATIONS_TABLE = Table(
+    ITERATIONS,
+    (
+        C("case_id", STR),
+        C("slot", I64),
+        C("iteration", I64),
+        C("stage", STR),
+        C("objective", F64),
+        C("violation", F64, BPS),
+        C("penalized_objective", F64),
+        C("solver_s", F64, "s"),
+        C("status", STR),
+    ),
+    ("case_id", "slot", "iteration"),
+)
+SCHEMA = {t.name: t for t in (CASES_TABLE, SLOTS_TABLE, USERS_TABLE, ITERATIONS_TABLE)}
+TABLE_NAMES = tuple(SCHEMA)  # in the order a case's files are described
+DETAIL_TABLES = (SLOTS, USERS, ITERATIONS)  # written before ``cases``, which marks a case complete
+
+CASES_COLUMNS = CASES_TABLE.names
+SLOTS_COLUMNS = SLOTS_TABLE.names
+USERS_COLUMNS = USERS_TABLE.names
+ITERATIONS_COLUMNS = ITERATIONS_TABLE.names
+TABLES = {name: table.names for name, table in SCHEMA.items()}  # table name -> column names
+
+# What `uavsec run` prints of each case (and the runner reads back for it): who the case is,
+# how it ended, and these metrics of its ``cases`` row.
+SUMMARY_METRICS = (
     "n_slots",
-    "reached_goal",
     "final_distance_m",
     "mean_secrecy_bps_hz",
-    "mean_total_power_w",
     "mean_transmit_power_w",
-    "energy_j",
     "wall_s",
-    "solver_s",
-    "method_solver",  # [solver] method: "sdp" | "vector"
-    # Eavesdroppers (docs/uncertainty.md): the design, the true positions, and what leaked.
-    "robust_design",
-    "n_eavesdroppers",
-    "n_protected",
-    "eve_true_x_m",
-    "eve_true_y_m",
-    "mean_secrecy_true_bps_hz",
-    "mean_eve_rate_true_bps_hz",
-    "mean_secrecy_worst_bps_hz",
-    "mean_eve_rate_worst_bps_hz",
-    "eve_outage_fraction",
-    "max_eve_gap_bps_hz",
-    "peak_rss_mb",  # peak resident memory of the process that ran the case [MB]
 )
-SLOTS_COLUMNS = (
-    "case_id",
-    "slot",
-    "t_s",
-    "x_m",
-    "y_m",
-    "z_m",
-    "vx_mps",
-    "vy_mps",
-    "vz_mps",
-    "dx_m",
-    "dy_m",
-    "dz_m",
-    "dist_to_goal_m",
-    "p_fly_w",
-    "p_tx_w",
-    "p_an_w",
-    "p_total_w",
-    "secrecy_sum_bps_hz",
-    "feasible",
-    "max_violation",
-    "inner_iterations",
-    "step_wall_s",
-    "solver_s",
-    "status",  # "ok" if every solve of the slot succeeded, else its failures: "P5@2: failed: ..."
-    "w_re",
-    "w_im",
-    "m_re",
-    "m_im",
-    # Eavesdroppers (docs/uncertainty.md): the design's worst protected point, the true
-    # positions, the worst point of the measuring grid of every disc, and the outage flag.
-    "eve_rate_design_bps_hz",
-    "eve_rate_true_bps_hz",
-    "eve_rate_true_each_bps_hz",
-    "secrecy_true_bps_hz",
-    "eve_rate_worst_bps_hz",
-    "secrecy_worst_bps_hz",
-    "eve_outage",
-)
-USERS_COLUMNS = (
-    "case_id",
-    "slot",
-    "user",
-    "rate_bps_hz",
-    "eve_rate_bps_hz",
-    "secrecy_bps_hz",
-    "rank1_gap",
-)
-ITERATIONS_COLUMNS = (
-    "case_id",
-    "slot",
-    "iteration",
-    "stage",
-    "objective",
-    "violation",
-    "penalized_objective",
-    "solver_s",
-    "status",
-)
-TABLES = {
-    "cases": CASES_COLUMNS,
-    "slots": SLOTS_COLUMNS,
-    "users": USERS_COLUMNS,
-    "iterations": ITERATIONS_COLUMNS,
-}
+SUMMARY_COLUMNS = ("case_id", "method", "seed", "status", "reached_goal", *SUMMARY_METRICS)
 
 # Case status values.
 STATUS_OK = "ok"  # every slot feasible

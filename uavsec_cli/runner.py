@@ -29,25 +29,13 @@ import pyarrow.parquet as pq
 from uavsec_cli import pool as worker_pool
 from uavsec_cli import store
 from uavsec_cli.errors import UsageError
-from uavsec_cli.records import CaseResult
+from uavsec_cli.records import SUMMARY_COLUMNS, CaseResult
 from uavsec_cli.store import ResultsInUseError  # noqa: F401  (re-exported for the CLI)
 
 CaseFn = Callable[..., CaseResult]  # case_fn(case, on_slot=None) -> CaseResult
 EXECUTORS = ("local", "dask")
 DASK_MISSING = "the dask executor needs the distributed package: pip install 'uavsec[dask]'"
 DASK_CLOSE_S = 10  # longest wait for the Dask client to close [s]
-SUMMARY_COLUMNS = (
-    "case_id",
-    "method",
-    "seed",
-    "status",
-    "n_slots",
-    "reached_goal",
-    "final_distance_m",
-    "mean_secrecy_bps_hz",
-    "mean_transmit_power_w",
-    "wall_s",
-)
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,10 @@ Every file is written atomically (temporary name in the same directory, fsync,
 ``os.replace``). A case is complete exactly when ``cases/<case_id>.parquet``
 exists; :func:`clean_partial` removes what an interrupted run may leave behind.
 
-Column names and order come from :mod:`uavsec_cli.records`; the Arrow types
-are fixed here, so every file of a table, and an empty table, share one schema.
-Only this module and the plots know the schema.
+Table names, column names, order and Arrow types come from
+:mod:`uavsec_cli.records` (this module only makes the pyarrow objects), so
+every file of a table, and an empty table, share one schema. This module is
+the only one that reads or writes the result tables' files.
 """
 
 from __future__ import annotations
@@ -40,100 +41,38 @@ import pyarrow.parquet as pq
 
 from uavsec_cli.errors import UsageError
 from uavsec_cli.records import (
+    CASES,
     CASES_COLUMNS,
-    ITERATIONS_COLUMNS,
-    SLOTS_COLUMNS,
+    DETAIL_TABLES,
+    SCHEMA,
     STATUS_FAILED,
     TABLES,
-    USERS_COLUMNS,
+    ArrowType,
     CaseResult,
 )
 
 if TYPE_CHECKING:  # pandas is imported by pyarrow's to_pandas when a table is read, not before
     import pandas as pd
 
-F64 = pa.float64()
-I64 = pa.int64()
-BOOL = pa.bool_()
-STR = pa.string()
-F64_LIST = pa.list_(pa.float64())
-
-DETAIL_TABLES = ("slots", "users", "iterations")  # written before ``cases``
-SORT_KEYS = {
-    "cases": ("case_id",),
-    "slots": ("case_id", "slot"),
-    "users": ("case_id", "slot", "user"),
-    "iterations": ("case_id", "slot", "iteration"),
+ARROW_TYPES: dict[ArrowType, pa.DataType] = {
+    ArrowType.STRING: pa.string(),
+    ArrowType.INT64: pa.int64(),
+    ArrowType.FLOAT64: pa.float64(),
+    ArrowType.BOOL: pa.bool_(),
+    ArrowType.FLOAT64_LIST: pa.list_(pa.float64()),
 }
+F64 = ARROW_TYPES[ArrowType.FLOAT64]
+I64 = ARROW_TYPES[ArrowType.INT64]
+BOOL = ARROW_TYPES[ArrowType.BOOL]
+STR = ARROW_TYPES[ArrowType.STRING]
+F64_LIST = ARROW_TYPES[ArrowType.FLOAT64_LIST]
+
 MANIFEST_PACKAGES = ("uavsec", "numpy", "cvxpy", "clarabel")
 SCENARIO_FILE = "scenario.toml"
 MANIFEST_FILE = "manifest.json"
 LOCK_FILE = ".lock"
 LOG_DIR = "logs"
 TMP_MARK = ".tmp-"
-
-_CASES_TYPES = {
-    "case_id": STR,
-    "method": STR,
-    "seed": I64,
-    "status": STR,
-    "n_slots": I64,
-    "reached_goal": BOOL,
-    "final_distance_m": F64,
-    "mean_secrecy_bps_hz": F64,
-    "mean_total_power_w": F64,
-    "mean_transmit_power_w": F64,
-    "energy_j": F64,
-    "wall_s": F64,
-    "solver_s": F64,
-    "method_solver": STR,
-    "peak_rss_mb": F64,
-    "robust_design": BOOL,
-    "n_eavesdroppers": I64,
-    "n_protected": I64,
-    "eve_true_x_m": F64_LIST,
-    "eve_true_y_m": F64_LIST,
-    **{
-        name: F64
-        for name in (
-            "mean_secrecy_true_bps_hz",
-            "mean_eve_rate_true_bps_hz",
-            "mean_secrecy_worst_bps_hz",
-            "mean_eve_rate_worst_bps_hz",
-            "eve_outage_fraction",
-            "max_eve_gap_bps_hz",
-        )
-    },
-}
-_SLOTS_TYPES = {
-    **{name: F64 for name in SLOTS_COLUMNS},
-    "case_id": STR,
-    "slot": I64,
-    "feasible": BOOL,
-    "inner_iterations": I64,
-    "status": STR,
-    "w_re": F64_LIST,
-    "w_im": F64_LIST,
-    "m_re": F64_LIST,
-    "m_im": F64_LIST,
-    "eve_rate_true_each_bps_hz": F64_LIST,
-    "eve_outage": BOOL,
-}
-_USERS_TYPES = {**{name: F64 for name in USERS_COLUMNS}, "case_id": STR, "slot": I64, "user": I64}
-_ITERATIONS_TYPES = {
-    **{name: F64 for name in ITERATIONS_COLUMNS},
-    "case_id": STR,
-    "slot": I64,
-    "iteration": I64,
-    "stage": STR,
-    "status": STR,
-}
-_TYPES = {
-    "cases": _CASES_TYPES,
-    "slots": _SLOTS_TYPES,
-    "users": _USERS_TYPES,
-    "iterations": _ITERATIONS_TYPES,
-}
 
 
 class ResultsInUseError(UsageError):
@@ -177,11 +116,10 @@ def sweep_fields(scenario) -> tuple[pa.Field, ...]:
 
 def table_schema(table: str, swept: Sequence[pa.Field] = ()) -> pa.Schema:
     """Arrow schema of ``table``; ``swept`` fields follow the fixed ``cases`` columns."""
-    if table not in TABLES:
-        raise ValueError(f"unknown table {table!r}; expected one of {sorted(TABLES)}")
-    types = _TYPES[table]
-    fields = [pa.field(name, types[name]) for name in TABLES[table]]
-    if table == "cases":
+    if table not in SCHEMA:
+        raise ValueError(f"unknown table {table!r}; expected one of {sorted(SCHEMA)}")
+    fields = [pa.field(c.name, ARROW_TYPES[c.type]) for c in SCHEMA[table].columns]
+    if table == CASES:
         clash = {f.name for f in swept} & set(CASES_COLUMNS)
         if clash:
             raise ValueError(f"swept keys clash with cases columns: {sorted(clash)}")
@@ -225,7 +163,7 @@ def rows_to_table(rows: Sequence[Mapping], schema: pa.Schema, table: str = "") -
 def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str, pa.Table]:
     """Arrow tables of one case's rows, keyed by table name; ``case_id`` filled in."""
     case_id = result.case["case_id"]
-    out = {"cases": rows_to_table([result.case], table_schema("cases", swept), "cases")}
+    out = {CASES: rows_to_table([result.case], table_schema(CASES, swept), CASES)}
     for table in DETAIL_TABLES:
         rows = [{"case_id": case_id, **row} for row in getattr(result, table)]
         out[table] = rows_to_table(rows, table_schema(table), table)
@@ -286,7 +224,7 @@ def log_path(root: Path, case_id: str) -> Path:
 def is_results_dir(root: str | os.PathLike) -> bool:
     """True if ``root`` looks like a results folder (has ``cases/`` or a manifest)."""
     root = Path(root)
-    return root.is_dir() and ((root / "cases").is_dir() or (root / MANIFEST_FILE).is_file())
+    return root.is_dir() and ((root / CASES).is_dir() or (root / MANIFEST_FILE).is_file())
 
 
 def init_results_dir(root: Path) -> None:
@@ -359,20 +297,20 @@ def write_case(root: Path, tables: Mapping[str, pa.Table], log: str = "") -> Non
     (``--force``) that is interrupted leaves the case incomplete, never a mix.
     """
     root = Path(root)
-    case_id = tables["cases"].column("case_id")[0].as_py()
-    case_path(root, "cases", case_id).unlink(missing_ok=True)
+    case_id = tables[CASES].column("case_id")[0].as_py()
+    case_path(root, CASES, case_id).unlink(missing_ok=True)
     for table in DETAIL_TABLES:
         atomic_write_parquet(case_path(root, table, case_id), tables[table])
     if log:
         atomic_write_text(log_path(root, case_id), log)
     else:
         log_path(root, case_id).unlink(missing_ok=True)
-    atomic_write_parquet(case_path(root, "cases", case_id), tables["cases"])
+    atomic_write_parquet(case_path(root, CASES, case_id), tables[CASES])
 
 
 def remove_case(root: Path, case_id: str) -> None:
     """Delete every file of one case, its ``cases`` file first."""
-    for table in ("cases", *DETAIL_TABLES):
+    for table in (CASES, *DETAIL_TABLES):
         case_path(root, table, case_id).unlink(missing_ok=True)
     log_path(root, case_id).unlink(missing_ok=True)
 
@@ -386,7 +324,7 @@ def _case_ids_in(directory: Path) -> set[str]:
 
 def completed_case_ids(root: str | os.PathLike) -> set[str]:
     """Ids of the complete cases: those whose ``cases`` file exists."""
-    return _case_ids_in(Path(root) / "cases")
+    return _case_ids_in(Path(root) / CASES)
 
 
 def clean_partial(root: str | os.PathLike) -> list[Path]:
@@ -413,14 +351,14 @@ def stored_statuses(root: str | os.PathLike, case_ids: Iterable[str]) -> dict[st
     """The stored ``status`` of each given complete case."""
     out = {}
     for case_id in case_ids:
-        table = pq.read_table(case_path(Path(root), "cases", case_id), columns=["status"])
+        table = pq.read_table(case_path(Path(root), CASES, case_id), columns=["status"])
         out[case_id] = table.column("status")[0].as_py()
     return out
 
 
 def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
     """True if a complete case's ``cases`` file has exactly ``schema``."""
-    return pq.read_schema(case_path(root, "cases", case_id)).remove_metadata().equals(schema)
+    return pq.read_schema(case_path(root, CASES, case_id)).remove_metadata().equals(schema)
 
 
 # --------------------------------------------------------------------------- reading
@@ -440,7 +378,7 @@ def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
     parts = [pq.read_table(case_path(root, table, cid)) for cid in ids]
     merged = pa.concat_tables(parts, promote_options="default")
     frame = merged.to_pandas()
-    keys = [k for k in SORT_KEYS[table] if k in frame.columns]
+    keys = [k for k in SCHEMA[table].sort_keys if k in frame.columns]
     return frame.sort_values(keys, kind="stable").reset_index(drop=True)
 
 

@@ -17,28 +17,10 @@ from rich.table import Table
 from rich.text import Text
 
 from .. import formatting
-from ..records import STATUS_FAILED
+from ..records import CASES_TABLE, STATUS_FAILED, SUMMARY_METRICS
 from ..scenario import Case
 
 STATUS_STYLES = {"ok": "green", "infeasible": "bold yellow", "failed": "bold red"}
-LABELS = {  # readable headers, units in brackets
-    "n_slots": "slots",
-    "reached_goal": "arrived",
-    "final_distance_m": "final dist [m]",
-    "mean_secrecy_bps_hz": "mean secrecy [bps/Hz]",
-    "mean_total_power_w": "mean total power [W]",
-    "mean_transmit_power_w": "mean tx power [W]",
-    "energy_j": "energy [J]",
-    "wall_s": "wall [s]",
-    "solver_s": "solver [s]",
-}
-SUMMARY_METRICS = (
-    "n_slots",
-    "final_distance_m",
-    "mean_secrecy_bps_hz",
-    "mean_transmit_power_w",
-    "wall_s",
-)
 UNBROKEN = ("case_id", "method", "status")  # never wrapped
 
 
@@ -108,7 +90,7 @@ def build_table(
     for i, (name, is_number) in enumerate(zip(names, numeric)):
         width = max((row[i].cell_len for row in rows), default=0)
         table.add_column(
-            Text(wrap_header(LABELS.get(name, name), width)),
+            Text(wrap_header(_header(name), width)),
             justify="right" if is_number else "left",
             no_wrap=name in UNBROKEN,
             overflow="fold",
@@ -116,6 +98,14 @@ def build_table(
     for row in rows:
         table.add_row(*row)
     return table
+
+
+def _header(name: str) -> str:
+    """A column's readable header ("final dist [m]"), from the schema; a swept key as it is."""
+    try:
+        return CASES_TABLE.column(name).header
+    except KeyError:
+        return name
 
 
 def wrap_header(label: str, width: int) -> str:

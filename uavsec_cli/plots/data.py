@@ -28,7 +28,7 @@ import pandas as pd
 
 from .. import store
 from ..errors import ScenarioError, UsageError
-from ..records import STATUS_FAILED
+from ..records import STATUS_FAILED, TABLE_NAMES
 from ..scenario import Scenario, expand_cases, load_scenario
 from ..scenario.loader import EVE_RADIUS, FIGURES, USERS_COUNT
 from ..scenario.schema import eavesdropper_regions
@@ -305,9 +305,7 @@ def load_results(root: str | Path) -> ResultSet:
         scenario = load_scenario(scenario_file)
     except ScenarioError as err:
         raise PlotInputError(f"cannot read the stored scenario: {err}") from None
-    tables = {
-        name: store.read_table(root, name) for name in ("cases", "slots", "users", "iterations")
-    }
+    tables = {name: store.read_table(root, name) for name in TABLE_NAMES}
     return ResultSet(root=root, figure=figure_of(root), scenario=scenario, **tables)
 
 
