@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from uavsec_cli import pool as worker_pool
 from uavsec_cli import store
@@ -674,10 +673,9 @@ def sweep_summary(root, cases: Sequence, ran: set[str] = frozenset()) -> list[di
     """
     rows = []
     for case in cases:
-        path = store.case_path(Path(root), "cases", case.case_id)
-        if not path.is_file():
+        stored = store.read_case_row(root, case.case_id)
+        if stored is None:
             continue
-        stored = pq.read_table(path).to_pylist()[0]
         row = {name: stored.get(name) for name in SUMMARY_COLUMNS}
         row["swept"] = {key: stored.get(key) for key, _ in case.swept}
         row["resumed"] = case.case_id not in ran

@@ -356,6 +356,14 @@ def stored_statuses(root: str | os.PathLike, case_ids: Iterable[str]) -> dict[st
     return out
 
 
+def read_case_row(root: str | os.PathLike, case_id: str) -> dict | None:
+    """The stored ``cases`` row of one case as a dict (swept keys included); None if not complete."""
+    path = case_path(Path(root), CASES, case_id)
+    if not path.is_file():
+        return None
+    return pq.read_table(path).to_pylist()[0]
+
+
 def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
     """True if a complete case's ``cases`` file has exactly ``schema``."""
     return pq.read_schema(case_path(root, CASES, case_id)).remove_metadata().equals(schema)
