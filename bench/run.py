@@ -501,7 +501,15 @@ IMPORTS = r"""
 import sys, time
 t0 = time.perf_counter()
 for name in sys.argv[1:]:
-    __import__(name)
+    *first, last = name.split("|")  # "a|b": a, or b where a does not exist (a module that moved)
+    for candidate in first:
+        try:
+            __import__(candidate)
+            break
+        except ModuleNotFoundError:
+            pass
+    else:
+        __import__(last)
 print(time.perf_counter() - t0)
 """
 _CODE: dict[str, Path] = {}
@@ -740,7 +748,10 @@ def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
     revs = [before, None] if before is not None else [None]
     name = {before: f"at {before}", None: "now"}
     parts = {
-        "parent (uavsec_cli.cli, uavsec_cli.runner)": ["uavsec_cli.cli", "uavsec_cli.runner"],
+        "parent (uavsec_cli.cli, uavsec_cli.runner.sweep)": [
+            "uavsec_cli.cli",
+            "uavsec_cli.runner.sweep|uavsec_cli.runner",  # the runner was one module before
+        ],
         "controller (uavsec_cli.control.case_runner)": ["uavsec_cli.control.case_runner"],
     }
     rows = []

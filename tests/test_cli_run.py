@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import subprocess
+import sys
 
 import pytest
 import runner_doubles as doubles
 from typer.testing import CliRunner
 
-from uavsec_cli import runner, store
+from uavsec_cli import store
 from uavsec_cli.cli import app
 from uavsec_cli.cli import run as cli_run
 from uavsec_cli.cli import tables as cli_tables
+from uavsec_cli.runner import sweep as runner_sweep
 from uavsec_cli.scenario import expand_cases, load_scenario, scenario_to_toml
 
 cli = CliRunner()
@@ -139,7 +143,7 @@ def test_internal_failure_exits_1_with_a_logged_traceback(
     def broken(*args, **kwargs):
         raise RuntimeError("store exploded")
 
-    monkeypatch.setattr(runner, "run_sweep", broken)
+    monkeypatch.setattr(runner_sweep, "run_sweep", broken)
     out = tmp_path / "results"
     result = invoke("run", scenario_file, "--out", out)
     assert result.exit_code == 1
@@ -239,3 +243,20 @@ def test_the_default_memory_limit_shares_the_machine_between_the_workers():
     one, two = cli_run.default_max_memory_gb(1), cli_run.default_max_memory_gb(2)
     assert one == pytest.approx(max(0.5, total - cli_run.MEMORY_MARGIN_GB))
     assert two == pytest.approx(max(0.5, (total - cli_run.MEMORY_MARGIN_GB) / 2))
+
+
+def test_the_parent_of_a_run_imports_nothing_heavy():
+    """The CLI imports no numerical library; the runner only pyarrow (and so numpy).
+
+    Workers import the controller (cvxpy, scipy) by name; the parent never does.
+    """
+    code = (
+        "import json, sys, uavsec_cli.cli; cli = sorted(sys.modules); "
+        "import uavsec_cli.runner.sweep; print(json.dumps([cli, sorted(sys.modules)]))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    cli, parent = (set(names) for names in json.loads(done.stdout))
+    heavy = {"numpy", "pyarrow", "pandas", "cvxpy", "scipy", "matplotlib", "distributed"}
+    assert not heavy & cli
+    assert not {"pandas", "cvxpy", "scipy", "matplotlib", "distributed"} & parent
+    assert not any(m.startswith("uavsec_cli.control") for m in parent)

@@ -229,7 +229,7 @@ def test_ctrl_c_with_the_real_controller_exits_130_and_resumes(
 
 SUSPEND = """
 import signal, sys, threading, time
-from uavsec_cli.sigint import _took_sigint
+from uavsec_cli.runner.sigint import _took_sigint
 signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 taken = []
 

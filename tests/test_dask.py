@@ -12,9 +12,11 @@ import runner_doubles as doubles
 from result_tables import assert_same_tables
 from typer.testing import CliRunner
 
-from uavsec_cli import runner, store
+from uavsec_cli import store
 from uavsec_cli.cli import app
-from uavsec_cli.runner import run_sweep
+from uavsec_cli.runner.dask_executor import dask_available
+from uavsec_cli.runner.spec import DaskCluster, LocalPool, Sweep
+from uavsec_cli.runner.sweep import run_sweep
 
 if os.environ.get("CI"):  # CI installs the extra (make test): the Dask path must be tested there
     import distributed
@@ -78,14 +80,15 @@ def test_a_failing_case_on_dask_is_stored_as_failed(cluster, tmp_path):
     scenario = doubles.make_scenario()
     cases = doubles.make_cases(scenario)
     rows = run_sweep(
-        scenario,
-        cases,
-        tmp_path,
-        doubles.failing_case,
-        progress=False,
-        scenario_text='name = "t"\n',
-        executor="dask",
-        scheduler=cluster.scheduler_address,
+        Sweep(
+            scenario,
+            cases,
+            tmp_path,
+            doubles.failing_case,
+            DaskCluster(cluster.scheduler_address),
+            progress=False,
+            scenario_text='name = "t"\n',
+        )
     )
     failed = {c.case_id for c in cases if c.seed == 1}
     assert {r["case_id"] for r in rows if r["status"] == "failed"} == failed
@@ -106,20 +109,16 @@ def test_ctrl_c_cancels_the_dask_cases_and_the_sweep_resumes(cluster, tmp_path, 
             raise KeyboardInterrupt
 
     monkeypatch.setattr(store, "write_case", write_then_interrupt)  # Ctrl-C in the parent
-    kwargs = dict(
-        progress=False,
-        scenario_text='name = "t"\n',
-        executor="dask",
-        scheduler=cluster.scheduler_address,
-    )
+    kwargs = dict(progress=False, scenario_text='name = "t"\n')
+    dask = DaskCluster(cluster.scheduler_address)
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(scenario, cases, tmp_path, doubles.slow_case, **kwargs)
+        run_sweep(Sweep(scenario, cases, tmp_path, doubles.slow_case, dask, **kwargs))
     root = tmp_path / "t"
     assert store.completed_case_ids(root) == set(written)
     assert store.read_manifest(root)["state"] == "interrupted"
     assert idle(cluster)  # the other cases were cancelled and the client closed
     monkeypatch.setattr(store, "write_case", real_write)
-    rows = run_sweep(scenario, cases, tmp_path, doubles.fake_case, **kwargs)
+    rows = run_sweep(Sweep(scenario, cases, tmp_path, doubles.fake_case, dask, **kwargs))
     assert {r["case_id"] for r in rows if r["resumed"]} == set(written)
     assert len(store.read_table(root, "cases")) == len(cases)
 
@@ -181,18 +180,14 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
     )
 
 
-def test_run_sweep_checks_executor_and_scheduler(tmp_path):
-    scenario = doubles.make_scenario()
-    cases = doubles.make_cases(scenario)
-    for kwargs in (
-        dict(executor="dask"),
-        dict(executor="nope"),
-        dict(executor="local", scheduler="tcp://127.0.0.1:1"),
-    ):
-        with pytest.raises(ValueError):
-            run_sweep(scenario, cases, tmp_path, doubles.fake_case, progress=False, **kwargs)
-    assert not any(tmp_path.iterdir())
-    assert runner.dask_available()
+def test_an_executor_that_cannot_run_cannot_be_made():
+    with pytest.raises(ValueError, match="scheduler"):
+        DaskCluster("")
+    with pytest.raises(ValueError, match="workers"):
+        LocalPool(0)
+    with pytest.raises(TypeError):
+        LocalPool(2, scheduler="tcp://127.0.0.1:1")
+    assert dask_available()
 
 
 def test_a_lost_dask_worker_is_that_case_failed_and_the_others_are_stored(tmp_path):
@@ -220,14 +215,15 @@ def test_a_lost_dask_worker_is_that_case_failed_and_the_others_are_stored(tmp_pa
         scenario = doubles.make_scenario()
         cases = doubles.make_cases(scenario)
         rows = run_sweep(
-            scenario,
-            cases,
-            tmp_path,
-            doubles.suicidal_case,
-            progress=False,
-            scenario_text='name = "t"\n',
-            executor="dask",
-            scheduler=lossy.scheduler_address,
+            Sweep(
+                scenario,
+                cases,
+                tmp_path,
+                doubles.suicidal_case,
+                DaskCluster(lossy.scheduler_address),
+                progress=False,
+                scenario_text='name = "t"\n',
+            )
         )
     dead = {c.case_id for c in cases if c.seed == 1}
     assert {r["case_id"] for r in rows if r["status"] == "failed"} == dead

@@ -19,7 +19,8 @@ from runner_doubles import fake_case, make_cases, make_scenario
 
 from uavsec_cli import store
 from uavsec_cli.records import TABLES
-from uavsec_cli.runner import run_sweep
+from uavsec_cli.runner.spec import LocalPool, Sweep
+from uavsec_cli.runner.sweep import run_sweep
 
 TEXT = 'name = "t"\n'
 
@@ -29,14 +30,16 @@ def sweep(out, case_fn, workers=1, force=False, scenario=None, cases=None, progr
     scenario = scenario or make_scenario()
     cases = cases if cases is not None else make_cases(scenario)
     return run_sweep(
-        scenario,
-        cases,
-        out,
-        case_fn,
-        workers=workers,
-        force=force,
-        progress=progress,
-        scenario_text=TEXT,
+        Sweep(
+            scenario,
+            cases,
+            out,
+            case_fn,
+            LocalPool(workers),
+            force=force,
+            progress=progress,
+            scenario_text=TEXT,
+        )
     )
 
 
@@ -223,11 +226,12 @@ SCRIPT = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
     import runner_doubles as d
-    from uavsec_cli.runner import run_sweep
+    from uavsec_cli.runner.spec import LocalPool, Sweep
+    from uavsec_cli.runner.sweep import run_sweep
     s = d.make_scenario()
     try:
-        run_sweep(s, d.make_cases(s), {out!r}, d.slow_case, workers=2, progress=False,
-                  scenario_text='name = "t"\\n')
+        run_sweep(Sweep(s, d.make_cases(s), {out!r}, d.slow_case, LocalPool(2), progress=False,
+                  scenario_text='name = "t"\\n'))
     except KeyboardInterrupt:
         sys.exit(130)
 """)
@@ -263,7 +267,7 @@ def test_sigint_guard_blocks_the_signal_in_new_threads_and_still_interrupts():
     def blocked() -> bool:
         return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
 
-    from uavsec_cli.sigint import sigint_to_main
+    from uavsec_cli.runner.sigint import sigint_to_main
 
     assert not blocked()
     with sigint_to_main():
@@ -294,14 +298,15 @@ def _failed_logs(root, rows):
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_worker_that_dies_mid_case_is_that_case_failed_and_the_sweep_finishes(tmp_path, workers):
     rows = run_sweep(
-        make_scenario(),
-        make_cases(make_scenario()),
-        tmp_path,
-        doubles.suicidal_case,
-        workers=workers,
-        isolate=True,
-        progress=False,
-        scenario_text=TEXT,
+        Sweep(
+            make_scenario(),
+            make_cases(make_scenario()),
+            tmp_path,
+            doubles.suicidal_case,
+            LocalPool(workers, isolate=True),
+            progress=False,
+            scenario_text=TEXT,
+        )
     )
     root = tmp_path / "t"
     dead = {c.case_id for c in make_cases(make_scenario()) if c.seed == 1}
@@ -337,13 +342,15 @@ def test_a_worker_killed_from_outside_fails_exactly_its_case(tmp_path):
     cases = make_cases(scenario)
     target = cases[1].case_id
     rows = run_sweep(
-        scenario,
-        cases,
-        tmp_path,
-        doubles.MarkedSleeper(str(marker), target),
-        workers=2,
-        progress=False,
-        scenario_text=TEXT,
+        Sweep(
+            scenario,
+            cases,
+            tmp_path,
+            doubles.MarkedSleeper(str(marker), target),
+            LocalPool(2),
+            progress=False,
+            scenario_text=TEXT,
+        )
     )
     killer.join()
     assert found[0].name.rsplit("-", 1)[0] == target
@@ -358,14 +365,15 @@ def test_a_case_beyond_max_memory_fails_with_memoryerror(tmp_path, workers):
 
     before = resource.getrlimit(resource.RLIMIT_AS)
     rows = run_sweep(
-        make_scenario(),
-        make_cases(make_scenario()),
-        tmp_path,
-        doubles.hungry_case,
-        workers=workers,
-        progress=False,
-        scenario_text=TEXT,
-        max_memory=2 * 2**30,
+        Sweep(
+            make_scenario(),
+            make_cases(make_scenario()),
+            tmp_path,
+            doubles.hungry_case,
+            LocalPool(workers, max_memory=2 * 2**30),
+            progress=False,
+            scenario_text=TEXT,
+        )
     )
     assert resource.getrlimit(resource.RLIMIT_AS) == before  # inline: the limit was lifted again
     logs = _failed_logs(tmp_path / "t", rows)
@@ -388,7 +396,7 @@ def test_peak_resident_memory_is_recorded_per_case(tmp_path):
 
 
 def test_longest_cases_start_first_and_the_summary_keeps_the_scenario_order(tmp_path):
-    from uavsec_cli.runner import longest_first
+    from uavsec_cli.runner.sweep import longest_first
 
     cases = make_cases(make_scenario())
     order = longest_first(cases, cost=lambda c: c.seed)
@@ -396,14 +404,16 @@ def test_longest_cases_start_first_and_the_summary_keeps_the_scenario_order(tmp_
     assert [c.case_id for c in order[::2]] == [cases[2].case_id, cases[1].case_id, cases[0].case_id]
     recorder = doubles.Recorder()
     rows = run_sweep(
-        make_scenario(),
-        cases,
-        tmp_path,
-        recorder,
-        workers=1,
-        progress=False,
-        scenario_text=TEXT,
-        cost=lambda c: c.seed,
+        Sweep(
+            make_scenario(),
+            cases,
+            tmp_path,
+            recorder,
+            LocalPool(1),
+            progress=False,
+            scenario_text=TEXT,
+            cost=lambda c: c.seed,
+        )
     )
     assert recorder.ids == [c.case_id for c in order]
     assert [r["case_id"] for r in rows] == [c.case_id for c in cases]

@@ -55,7 +55,7 @@ def load_case_fn() -> Any:
     """
     import importlib.util
 
-    from ..runner import CaseFnRef
+    from ..runner.spec import CaseFnRef
 
     module, name = CASE_FN_PATH.rsplit(".", 1)
     if importlib.util.find_spec(module) is None:
@@ -224,11 +224,11 @@ def run(
     ] = None,
 ) -> None:
     """Run every case of a scenario and store the results (Parquet); print a summary."""
-    from ..sigint import sigint_to_main
+    from ..runner.sigint import sigint_to_main
 
     with sigint_to_main():  # first, so that every thread started later blocks SIGINT
         if executor == Executor.local and workers > 1:
-            from .. import pool
+            from ..runner import pool
 
             pool.prestart()  # workers' imports overlap with this process's own
         _check_executor(executor, scheduler)  # may import distributed (and numpy)
@@ -261,7 +261,7 @@ def _max_memory_bytes(max_memory: float | None, workers: int, executor: Executor
 
 def _check_executor(executor: Executor, scheduler: str | None) -> None:
     """``--executor`` and ``--scheduler`` go together; exit 2 (nothing written) if not."""
-    from ..runner import DASK_MISSING, dask_available
+    from ..runner.dask_executor import DASK_MISSING, dask_available
 
     if executor == Executor.dask and not scheduler:
         fail_bad_input("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
@@ -286,7 +286,8 @@ def _run(
     """The body of :func:`run`."""
     from .. import store
     from ..control.estimate import case_cost
-    from ..runner import run_sweep
+    from ..runner import sweep
+    from ..runner.spec import DaskCluster, LocalPool, Sweep
 
     prepared = None
     try:
@@ -294,20 +295,24 @@ def _run(
         case_fn = _case_fn_or_exit()
         root = store.results_dir(out, scenario_obj.name)
         with exit_on_bad_input():  # the folder is in use by another run
-            rows = run_sweep(
-                scenario_obj,
-                cases,
-                out,
-                case_fn,
-                workers=workers,
-                force=force,
-                progress=True,
-                scenario_text=text,
-                label=str(root),
-                executor=str(executor),
-                scheduler=scheduler,
-                max_memory=max_memory,
-                cost=case_cost,
+            spec = (
+                DaskCluster(scheduler, max_memory)
+                if executor == Executor.dask and scheduler
+                else LocalPool(workers, max_memory)
+            )
+            rows = sweep.run_sweep(
+                Sweep(
+                    scenario_obj,
+                    cases,
+                    out,
+                    case_fn,
+                    spec,
+                    force=force,
+                    progress=True,
+                    scenario_text=text,
+                    label=str(root),
+                    cost=case_cost,
+                )
             )
     except KeyboardInterrupt:
         if prepared is None:

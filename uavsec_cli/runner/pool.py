@@ -24,10 +24,15 @@ import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import wait
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..records import CaseResult
+    from ..scenario.schema import Case
 
 PRELOAD = ["uavsec_cli.control.case_runner"]
 START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
@@ -118,11 +123,11 @@ def memory_limit(max_bytes: int | None) -> Iterator[None]:
 class Computed:
     """What running one case's function gave: its result, or the traceback of its exception."""
 
-    result: object | None  # the CaseResult, None if the function raised
+    result: CaseResult | None  # None if the function raised
     wall_s: float
     peak_rss_mb: float | None
     traceback: str = ""
-    case: object = None  # the case, when it travels back from a worker
+    case: Case | None = None  # the case, when it travels back from a worker
 
 
 def compute_case(case_fn: Callable, case, on_slot=None, max_memory: int | None = None) -> Computed:
@@ -152,7 +157,7 @@ def compute_task(case, on_slot, *, case_fn: Callable, max_memory: int | None) ->
 class Death:
     """A worker process that ended while it ran a case."""
 
-    case: object
+    case: Case
     exitcode: int | None  # negative: the signal that ended it
     wall_s: float  # from the case's start to the death [s]
     peak_rss_mb: float | None  # the case's peak resident memory, as last seen [MB]
@@ -248,11 +253,11 @@ class _Worker:
         with sigint_ignored():
             self.process.start()
         child.close()
-        self.case = None
+        self.case: Case | None = None
         self.started = 0.0
         self.peak_mb: float | None = None
 
-    def give(self, case) -> None:
+    def give(self, case: Case) -> None:
         self.case, self.started, self.peak_mb = case, time.perf_counter(), None
         try:
             self.conn.send(case)
@@ -266,10 +271,11 @@ class _Worker:
             self.peak_mb = max(peak, self.peak_mb or 0.0)
 
     def death(self) -> Death:
+        """The death of this worker, which was running a case (only busy workers are polled)."""
         self.process.join(STOP_S)
-        death = Death(
-            self.case, self.process.exitcode, time.perf_counter() - self.started, self.peak_mb
-        )
+        case = self.case
+        assert case is not None, "a worker is only watched while it runs a case"
+        death = Death(case, self.process.exitcode, time.perf_counter() - self.started, self.peak_mb)
         self.close()
         return death
 
@@ -290,8 +296,8 @@ def run_tasks(
     task: Callable,
     cases: Sequence,
     workers: int,
-    on_slot: Callable[[object, int, int], None] | None = None,
-) -> Iterator[tuple[str, object]]:
+    on_slot: Callable[[Any, int, int], None] | None = None,
+) -> Generator[tuple[str, Any], None, None]:
     """Run ``task(case, on_slot)`` for every case in ``workers`` processes, in the given order.
 
     Yields ("done", result) as results arrive and ("died", :class:`Death`)
@@ -319,7 +325,8 @@ def run_tasks(
                     continue
                 kind, value = event
                 if kind == "slot":
-                    on_slot(worker.case, *value)
+                    if on_slot is not None:
+                        on_slot(worker.case, *value)
                     continue
                 if kind == "died":
                     pool.remove(worker)
@@ -344,7 +351,7 @@ def run_tasks(
             worker.process.join(1.0)
 
 
-def _poll(worker: _Worker):
+def _poll(worker: _Worker) -> tuple[str, Any] | None:
     """The worker's next event: ("slot", (i, n)), ("done", result), ("died", Death), or None."""
     try:
         if worker.conn.poll():

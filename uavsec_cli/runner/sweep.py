@@ -1,0 +1,226 @@
+"""Run a sweep's cases, locally or on a Dask cluster, into the result store.
+
+The runner knows nothing about the physics: the :class:`~.spec.Sweep` names
+its case function (``uavsec_cli.control.case_runner.run_case`` in
+production, a test double in the tests). Workers only compute; the parent
+process alone writes files, one case at a time as results arrive, so stored
+data never depend on the worker count, the executor, the completion order or
+process ids (docs/results.md).
+
+Executors (:mod:`.spec`): :class:`~.spec.LocalPool` (this process, or worker
+processes from a fork server, :mod:`.pool`, where a worker that dies fails
+only its case; :mod:`.local`) and :class:`~.spec.DaskCluster` (an existing
+``distributed`` cluster; :mod:`.dask_executor`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator, Sequence
+from contextlib import closing
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from .. import store
+from ..records import CASES, SUMMARY_COLUMNS
+from ..scenario.schema import Case, Scenario
+from . import dask_executor, local
+from .case import CaseOutcome
+from .progress import Reporter, reporter
+from .spec import DaskCluster, ExecutorSpec, LocalPool, Sweep
+
+# --------------------------------------------------------------------------- sweep
+
+
+def _resolved_text(scenario: Scenario) -> str:
+    """The resolved TOML text of a scenario (the loader's serializer)."""
+    from ..scenario.loader import scenario_to_toml
+
+    return scenario_to_toml(scenario)
+
+
+def _check_unique(cases: Sequence[Case]) -> None:
+    """Case ids must be unique: each names its files."""
+    seen: set[str] = set()
+    for case in cases:
+        if case.case_id in seen:
+            raise ValueError(f"duplicate case_id {case.case_id!r} in the case list")
+        seen.add(case.case_id)
+
+
+def _split_done(
+    root: Path, cases: Sequence[Case], schema: pa.Schema, force: bool
+) -> tuple[list[Case], list[Case]]:
+    """Split cases into (to run, already complete); a stale-schema case is rerun."""
+    if force:
+        return list(cases), []
+    complete = store.completed_case_ids(root)
+    done = [
+        c
+        for c in cases
+        if c.case_id in complete and store.stored_schema_matches(root, c.case_id, schema)
+    ]
+    done_ids = {c.case_id for c in done}
+    return [c for c in cases if c.case_id not in done_ids], done
+
+
+def _remove_stale(root: Path, cases: Sequence[Case]) -> list[str]:
+    """Delete complete cases that the scenario no longer has; return their ids."""
+    stale = sorted(store.completed_case_ids(root) - {c.case_id for c in cases})
+    for case_id in stale:
+        store.remove_case(root, case_id)
+    return stale
+
+
+def _new_manifest(sweep: Sweep, done: Sequence[Case], stale: list[str], root: Path) -> dict:
+    """The manifest at the start of a run: every case pending or already stored."""
+    statuses = store.stored_statuses(root, [c.case_id for c in done])
+    entries = {
+        c.case_id: {
+            "method": c.method,
+            "seed": c.seed,
+            "swept": dict(c.swept),
+            "status": statuses.get(c.case_id, "pending"),
+            "resumed": c.case_id in statuses,
+        }
+        for c in sweep.cases
+    }
+    ex = sweep.executor
+    return {
+        "scenario": sweep.scenario.name,
+        "figure": sweep.scenario.figure,
+        "versions": store.package_versions(),
+        "git_commit": store.git_commit(),
+        "started_at": store.now_iso(),
+        "ended_at": None,
+        "state": "running",
+        "executor": ex.name,
+        "scheduler": ex.scheduler if isinstance(ex, DaskCluster) else None,
+        "workers": ex.workers if isinstance(ex, LocalPool) else None,
+        "force": sweep.force,
+        "n_cases": len(sweep.cases),
+        "removed_stale_cases": stale,
+        "cases": entries,
+    }
+
+
+def run_sweep(sweep: Sweep) -> list[dict[str, Any]]:
+    """Run every incomplete case of a sweep and store the results.
+
+    Returns one summary row per complete case (see :func:`sweep_summary`).
+
+    Raises
+    ------
+    ResultsInUseError
+        Another run holds the folder's lock.
+    UsageError
+        A Dask executor and ``distributed`` is not installed, or the
+        scheduler cannot be reached.
+    KeyboardInterrupt
+        On Ctrl-C, after stopping the workers; finished cases are kept and no
+        partial file is left, so a rerun resumes.
+    """
+    _check_unique(sweep.cases)
+    root = store.results_dir(sweep.out_dir, sweep.scenario.name)
+    with store.locked(root, sweep.label or str(root)):
+        store.init_results_dir(root)
+        store.clean_partial(root)
+        swept = store.sweep_fields(sweep.scenario)
+        stale = _remove_stale(root, sweep.cases)
+        text = sweep.scenario_text
+        store.write_scenario_text(
+            root, text if text is not None else _resolved_text(sweep.scenario)
+        )
+        todo, done = _split_done(root, sweep.cases, store.table_schema(CASES, swept), sweep.force)
+        manifest = _new_manifest(sweep, done, stale, root)
+        store.write_manifest(root, manifest)
+        try:
+            _run_and_store(root, sweep, longest_first(todo, sweep.cost), swept, len(done), manifest)
+            manifest["state"] = "finished"
+        except KeyboardInterrupt:
+            manifest["state"] = "interrupted"
+            raise
+        except BaseException:
+            manifest["state"] = "error"
+            raise
+        finally:
+            store.clean_partial(root)
+            manifest["ended_at"] = store.now_iso()
+            store.write_manifest(root, manifest)
+    return sweep_summary(root, sweep.cases, ran={c.case_id for c in todo})
+
+
+def longest_first(cases: Sequence[Case], cost: Callable[[Case], Any] | None) -> list[Case]:
+    """Cases in decreasing estimated cost (stable: ties keep their order); as given without ``cost``.
+
+    Starting the longest cases first keeps every worker busy to the end of a
+    sweep instead of leaving one long case to run alone.
+    """
+    if cost is None:
+        return list(cases)
+    ranked = sorted(enumerate(cases), key=lambda ic: (-float(cost(ic[1])), ic[0]))
+    return [case for _, case in ranked]
+
+
+def _run_and_store(
+    root: Path,
+    sweep: Sweep,
+    todo: list[Case],
+    swept: Sequence[pa.Field],
+    n_done: int,
+    manifest: dict,
+) -> None:
+    """Compute the cases to run on the sweep's executor and store each one as soon as it arrives."""
+    if not todo:
+        return
+    ex: ExecutorSpec = sweep.executor
+    if isinstance(ex, DaskCluster):
+        client = dask_executor.connect(ex.scheduler)  # before any progress bar
+        try:
+            with reporter(sweep.progress, len(todo), n_done, inline=False) as bars:
+                outcomes = dask_executor.run_dask(sweep.case_fn, todo, swept, client, ex.max_memory)
+                _store_each(root, outcomes, manifest, bars)
+        finally:
+            dask_executor.close(client)
+        return
+    workers = min(ex.workers, len(todo))
+    with reporter(sweep.progress, len(todo), n_done, inline=workers == 1) as bars:
+        if workers == 1 and not ex.isolate:
+            outcomes = local.run_inline(sweep.case_fn, todo, swept, bars, ex.max_memory)
+        else:
+            outcomes = local.run_pool(sweep.case_fn, todo, swept, workers, bars, ex.max_memory)
+        _store_each(root, outcomes, manifest, bars)
+
+
+def _store_each(
+    root: Path, outcomes: Generator[CaseOutcome, None, None], manifest: dict, bars: Reporter
+) -> None:
+    """Write each outcome as it arrives, and the manifest with its status after it."""
+    with closing(outcomes):
+        for outcome in outcomes:
+            store.write_case(root, outcome.tables, outcome.log)
+            manifest["cases"][outcome.case_id]["status"] = outcome.status
+            store.write_manifest(root, manifest)
+            bars.case_done(outcome)
+
+
+def sweep_summary(
+    root: Path, cases: Sequence[Case], ran: set[str] | frozenset[str] = frozenset()
+) -> list[dict[str, Any]]:
+    """One dict per complete case, in ``cases`` order, for the CLI's summary table.
+
+    Keys: those of :data:`~uavsec_cli.records.SUMMARY_COLUMNS`, ``swept`` (a
+    dict of the swept values) and ``resumed`` (True if the case was stored by
+    an earlier run).
+    """
+    rows = []
+    for case in cases:
+        stored = store.read_case_row(root, case.case_id)
+        if stored is None:
+            continue
+        row = {name: stored.get(name) for name in SUMMARY_COLUMNS}
+        row["swept"] = {key: stored.get(key) for key, _ in case.swept}
+        row["resumed"] = case.case_id not in ran
+        rows.append(row)
+    return rows
