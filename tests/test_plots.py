@@ -201,9 +201,9 @@ def test_an_incomplete_folder_is_drawn_with_a_warning_and_n_of_m_in_the_footer(t
         "incomplete or still going); drawing those\n"
     )
     loaded = plot_data.load_results(root)
-    assert f"incomplete: 3 of {len(cases)} cases stored" in figures._footer_text(loaded)
+    assert f"incomplete: 3 of {len(cases)} cases stored" in figures.footer_text(loaded)
     complete = plot_data.load_results(doubles.build_fig6(tmp_path / "whole"))
-    assert complete.n_missing == 0 and "incomplete:" not in figures._footer_text(complete)
+    assert complete.n_missing == 0 and "incomplete:" not in figures.footer_text(complete)
 
 
 def test_nothing_drawable_exits_2(tmp_path):

@@ -180,7 +180,7 @@ def failed_case_row(
     peak_rss_mb: float | None = None,
 ) -> dict:
     """The ``cases`` row of a case that could not run: status failed, metrics NaN/0."""
-    row = {name: math.nan for name in CASES_COLUMNS}
+    row: dict[str, object] = {name: math.nan for name in CASES_COLUMNS}
     row.update(
         case_id=case_id,
         method=method,

@@ -160,10 +160,15 @@ def sections(root: type = schema.Scenario) -> list[Section]:
     for f in dataclasses.fields(root):
         hint = hints[f.name]
         args = typing.get_args(hint)
-        if dataclasses.is_dataclass(hint):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
             tables.append(_table(f"[{f.name}]", f.name, hint))
-        elif typing.get_origin(hint) is tuple and args and dataclasses.is_dataclass(args[0]):
-            element = args[0]
+        elif (
+            typing.get_origin(hint) is tuple
+            and args
+            and isinstance(args[0], type)
+            and dataclasses.is_dataclass(args[0])
+        ):
+            element: type = args[0]
             doc = f.metadata.get("doc", "")
             if not doc.strip():
                 raise UndocumentedKey(f"scenario key {f.name!r} has no doc")

@@ -24,6 +24,7 @@ from __future__ import annotations
 import difflib
 import tomllib
 from collections.abc import Sequence
+from typing import Any
 
 from ..errors import UsageError
 from ..scenario import Scenario, parse_scenario, scenario_to_dict
@@ -77,7 +78,7 @@ def apply_overrides(scenario: Scenario, assignments: Sequence[str], source: str)
     """
     if not assignments:
         return scenario
-    data = scenario_to_dict(scenario)
+    data: dict[str, Any] = scenario_to_dict(scenario)
     swept = dict(data.get("sweep", {}))
     for text in assignments:
         key, value = parse_assignment(text)

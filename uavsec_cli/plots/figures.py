@@ -19,16 +19,20 @@ from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib import ticker
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure, SubFigure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 
+from .. import formatting
 from ..scenario.schema import eavesdropper_regions
 from .data import ResultSet, Trajectory, band, group_cases, plain, sort_key, stack_trajectories
 
@@ -70,7 +74,7 @@ METHOD_ALPHA = {"online_mpc": 0.4}
 COINCIDENT_M = 1.0  # two mean paths closer than this at every slot are reported as coincident [m]
 FIG2_MAX_CURVES = 8
 # The end of a flight that did not arrive: a filled black X, unlike the eavesdropper's thin red x.
-MISSED = dict(marker="X", ms=11, mfc="black", mec="white", mew=0.8)
+MISSED: dict[str, Any] = dict(marker="X", ms=11, mfc="black", mec="white", mew=0.8)
 STAGE_MARKERS = {"init": "o", "P4": "s", "P5": "D", "P6": "^"}
 ROUND_END = "P6"  # the stage whose value is the round's (after P6.1)
 STAGE_NAMES = {
@@ -111,23 +115,15 @@ def _new_figure(width: float, height: float) -> Figure:
     return fig
 
 
+def tab10() -> list[Any]:
+    """The ten colours of matplotlib's ``tab10``, in order."""
+    return list(cast(Sequence[Any], cast(ListedColormap, matplotlib.colormaps["tab10"]).colors))
+
+
 def _sequential(n: int, cmap: str = "plasma") -> list:
     """n colours from a perceptual colour map, avoiding its palest end."""
     cm = matplotlib.colormaps[cmap]
     return [cm(x) for x in (np.linspace(0.05, 0.78, n) if n > 1 else [0.05])]
-
-
-def format_value(value) -> str:
-    if isinstance(value, float):
-        return f"{value:g}"
-    if isinstance(value, tuple):
-        return "[" + ", ".join(format_value(v) for v in value) + "]"
-    return str(value)
-
-
-def metres(value: float) -> str:
-    """A distance for a label: whole metres from 10 m up, else one decimal."""
-    return f"{value:.0f} m" if value >= 10 else f"{value:.1f} m"
 
 
 def key_label(key: str, value) -> str:
@@ -135,7 +131,7 @@ def key_label(key: str, value) -> str:
     name, unit = KEY_NAMES.get(key, (key, ""))
     if key == "method":
         return str(value)
-    return f"{name} = {format_value(value)}" + (f" {unit}" if unit else "")
+    return f"{name} = {formatting.short(value)}" + (f" {unit}" if unit else "")
 
 
 def _varying(groups: Sequence[tuple[tuple, object]], keys: Sequence[str]) -> list[int]:
@@ -143,7 +139,7 @@ def _varying(groups: Sequence[tuple[tuple, object]], keys: Sequence[str]) -> lis
     return [i for i in range(len(keys)) if len({g[0][i] for g in groups}) > 1]
 
 
-def _footer_text(results: ResultSet, extra: str = "") -> str:
+def footer_text(results: ResultSet, extra: str = "") -> str:
     """Where the data came from, and what is not drawn."""
     n = len(results.drawable)
     parts = [f"results: {results.root}", f"{n} case{'s' if n != 1 else ''} drawn"]
@@ -157,9 +153,9 @@ def _footer_text(results: ResultSet, extra: str = "") -> str:
     return " · ".join(parts)
 
 
-def _footer(fig: Figure, results: ResultSet, extra: str = "") -> None:
+def draw_footer(fig: Figure, results: ResultSet, extra: str = "") -> None:
     """A small grey line at the bottom of a figure without a legend strip."""
-    fig.supxlabel(_footer_text(results, extra), x=0.005, ha="left", fontsize=7.5, color="0.45")
+    fig.supxlabel(footer_text(results, extra), x=0.005, ha="left", fontsize=7.5, color="0.45")
 
 
 LEGEND_ROW_IN = 0.25  # height of one legend row [inch]
@@ -182,7 +178,7 @@ def _with_strip(width: float, height: float, n_series: int):
     """A figure of panels (``main``, ``height`` inches) above a strip for the legend and footer."""
     strip_h = _legend_rows(n_series) * LEGEND_ROW_IN + 0.38
     fig = _new_figure(width, height + strip_h)
-    main, strip = fig.subfigures(2, 1, height_ratios=[height, strip_h])
+    main, strip = cast(Sequence[SubFigure], fig.subfigures(2, 1, height_ratios=[height, strip_h]))
     return fig, main, strip
 
 
@@ -351,7 +347,7 @@ class Series:
     """One curve of a trajectory figure: a group of cases that differ only by seed."""
 
     label: str
-    colour: object
+    colour: Any  # a matplotlib colour
     trajectories: list[Trajectory]
     slot_s: float
     goal: np.ndarray
@@ -552,7 +548,7 @@ def _final_distance_bars(ax, series: Sequence[Series], geo) -> None:
             error_kw=dict(lw=1.1, ecolor="0.2"),
         )
         ax.annotate(
-            metres(mean),
+            formatting.metres(mean),
             (max(mean, d.max()), yi),
             xytext=(4, 0),
             textcoords="offset points",
@@ -674,7 +670,7 @@ def fig2(results: ResultSet) -> Figure:
     left_out = max(0, len(groups) - FIG2_MAX_CURVES)
     groups = groups[:FIG2_MAX_CURVES]
     varying = _varying(groups, keys)
-    colours = matplotlib.colormaps["tab10"].colors
+    colours = tab10()
     fig, main, strip = _with_strip(9.5, 7.2, min(len(groups), FIG2_MAX_CURVES))
     ax_j, ax_phi = main.subplots(2, 1, sharex=True)
     max_iter = 0
@@ -777,7 +773,7 @@ def fig2(results: ResultSet) -> Figure:
     extra = (
         f"{left_out} more case(s) not drawn (at most {FIG2_MAX_CURVES} curves)" if left_out else ""
     )
-    _legend_strip(strip, series, stage_handles, _footer_text(results, extra))
+    _legend_strip(strip, series, stage_handles, footer_text(results, extra))
     if note:
         strip.text(0.996, 0.03, note, ha="right", va="bottom", fontsize=8, color="0.2")
     fig.suptitle("Fig. 2 — Convergence of the alternating optimisation at slot 0")
@@ -814,7 +810,7 @@ def fig3(results: ResultSet) -> Figure:
         strip,
         [s.handle() for s in series],
         _marker_handles(geo[4]) + _missed_handles(series),
-        _footer_text(results, "o: end point q(n)"),
+        footer_text(results, "o: end point q(n)"),
     )
     fig.suptitle(
         r"Fig. 3 — Trajectory against the secrecy weight $\varpi_3$: "
@@ -856,11 +852,11 @@ def fig4(results: ResultSet) -> Figure:
     if len(set(map(str, colours))) < len(
         colours
     ):  # other swept keys: fall back to distinct colours
-        colours = list(matplotlib.colormaps["tab10"].colors[: len(groups)])
+        colours = tab10()[: len(groups)]
     series = _series(results, groups, labels, colours, styles)
     for s in series:
         s.alpha = METHOD_ALPHA.get(s.label.split(" ")[0].split(",")[0].rstrip(":"), 1.0)
-        s.label += f": final {metres(s.final_distances.mean())}"
+        s.label += f": final {formatting.metres(s.final_distances.mean())}"
     drawn = sorted(series, key=lambda s: -s.lw)  # the widest first, so identical paths stay visible
     geo = _geometry(results, groups[0][1]["case_id"].iloc[0] if groups else None)
     fig, main, strip = _with_strip(15, 9.0, len(series))
@@ -873,7 +869,7 @@ def fig4(results: ResultSet) -> Figure:
         strip,
         [s.handle() for s in series],
         _marker_handles(geo[4]) + _missed_handles(series),
-        _footer_text(results, "o: end point q(n)"),
+        footer_text(results, "o: end point q(n)"),
     )
     note = coincidence_note(series)
     if note:
@@ -944,14 +940,14 @@ def fig5(results: ResultSet) -> Figure:
     _profile_t(main.add_subplot(gs[1, 0]), series, geo)
     _deviation_t(main.add_subplot(gs[1, 1]), series, reference, ref_label)
     _final_distance_bars(main.add_subplot(gs[1, 2]), series, geo)
-    handles = [s.handle() for s in series]
+    handles: list[Artist] = [s.handle() for s in series]
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
     _legend_strip(
         strip,
         handles,
         _marker_handles(geo[4]) + _missed_handles(series),
-        _footer_text(results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"),
+        footer_text(results, "thin lines: single seeds; bold: mean over seeds; o: end point q(n)"),
     )
     fig.suptitle(r"Fig. 5 — Online MPC under increasing disturbance $\sigma_d$")
     return fig
@@ -1013,7 +1009,9 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
                 elinewidth=1.2,
             )
         label = (
-            f"AN floor {format_value(an)} W, " + r"$R_{\max}$" + f" = {format_value(r_max)} bps/Hz"
+            f"AN floor {formatting.short(an)} W, "
+            + r"$R_{\max}$"
+            + f" = {formatting.short(r_max)} bps/Hz"
         )
         label = ", ".join([label, *(key_label(keys[i], value[i]) for i in varying)])
         handles.append(
@@ -1045,7 +1043,7 @@ def _power_figure(results: ResultSet, x_key: str, x_label: str, title: str) -> F
         strip,
         handles,
         [],
-        _footer_text(
+        footer_text(
             results, "markers: mean over seeds; curves offset slightly in x for legibility"
         ),
     )
@@ -1099,7 +1097,8 @@ def fig8(results: ResultSet) -> Figure:
         (ax_out, "eve_outage_fraction"),
         (ax_tx, "mean_transmit_power_w"),
     )
-    handles, n_seeds = [], 1
+    handles: list[Artist] = []
+    n_seeds = 1
     for robust in (False, True):
         sel = frame[frame["robust_design"] == robust]
         if sel.empty:
@@ -1174,9 +1173,11 @@ def fig8(results: ResultSet) -> Figure:
     ax_out.legend(handles=handles, loc="center right")
     fig.suptitle(
         "Fig. 8 — Eavesdroppers known only to within a disc: nominal against robust design"
-        + (rf" ($R_{{\max}}$ = {format_value(r_max[0])} bps/Hz)" if len(r_max) == 1 else "")
+        + (rf" ($R_{{\max}}$ = {formatting.short(r_max[0])} bps/Hz)" if len(r_max) == 1 else "")
     )
-    _footer(fig, results, "worst case over a 129-point grid of each disc; markers: mean over seeds")
+    draw_footer(
+        fig, results, "worst case over a 129-point grid of each disc; markers: mean over seeds"
+    )
     return fig
 
 
@@ -1271,7 +1272,7 @@ def fig9(results: ResultSet) -> Figure:
             if n == 0:
                 for p, x, y in zip(points, xs, ys):
                     ax.annotate(
-                        format_value(p[0]),
+                        formatting.short(p[0]),
                         (x, y),
                         xytext=(5, 5),
                         textcoords="offset points",
@@ -1310,7 +1311,9 @@ def fig9(results: ResultSet) -> Figure:
         + (f" and {KEY_NAMES.get(okey, (okey,))[0]}" if others else "")
         + ": speed, flight energy, mission secrecy"
     )
-    _footer(fig, results, r"numbers beside the points: $\varpi_2$; each point the mean over seeds")
+    draw_footer(
+        fig, results, r"numbers beside the points: $\varpi_2$; each point the mean over seeds"
+    )
     return fig
 
 

@@ -22,19 +22,20 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
-import matplotlib
 import numpy as np
-from matplotlib.figure import Figure
+from matplotlib.artist import Artist
+from matplotlib.figure import Figure, SubFigure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from .. import formatting
 from .data import ResultSet, band, group_cases, plain, sort_key
 from .figures import (
     KEY_NAMES,
     LEGEND_ROW_IN,
     _distance_t,
-    _footer_text,
     _geometry,
     _legend_strip,
     _marker_handles,
@@ -44,9 +45,10 @@ from .figures import (
     _top_view,
     _view_3d,
     _with_strip,
-    format_value,
+    footer_text,
     key_label,
     style,
+    tab10,
 )
 
 MAX_SERIES = (
@@ -57,7 +59,7 @@ NOT_ARRIVED_MARKER = (
     "s"  # a black square ends a path that did not arrive (the eavesdropper is a red x)
 )
 # tab10 without its red, which marks the eavesdropper on the maps.
-SERIES_COLOURS = tuple(c for i, c in enumerate(matplotlib.colormaps["tab10"].colors) if i != 3)
+SERIES_COLOURS = tuple(c for i, c in enumerate(tab10()) if i != 3)
 
 # Case metrics drawn against the swept keys: (cases column, axis label).
 METRICS = (
@@ -81,7 +83,7 @@ class Group:
     """Cases that differ only by seed: their label, colour and case ids."""
 
     label: str
-    colour: object
+    colour: Any  # a matplotlib colour
     case_ids: list[str]
     value: tuple
 
@@ -123,11 +125,12 @@ def _arrival_note(group: Group, arrived: dict[str, bool]) -> str:
     return f" — did not arrive: {missed} of {n}" if n > 1 else " — did not arrive"
 
 
-def _footer(results: ResultSet, left_out: int, extra: str = "") -> str:
+def _report_footer(results: ResultSet, left_out: int, extra: str = "") -> str:
+    """The footer of a report figure: :func:`footer_text`, and how many series were left out."""
     parts = [extra] if extra else []
     if left_out:
         parts.append(f"{left_out} more series not drawn (at most {MAX_SERIES})")
-    return _footer_text(results, " · ".join(parts))
+    return footer_text(results, " · ".join(parts))
 
 
 # --------------------------------------------------------------------------- trajectories
@@ -175,7 +178,7 @@ def trajectories(results: ResultSet) -> Figure:
     _top_view(ax_top, series, geo)
     _profile_t(main.add_subplot(grid[1, 0]), series, geo)
     _distance_t(main.add_subplot(grid[1, 1]), series, geo)
-    handles = [s.handle() for s in series]
+    handles: list[Artist] = [s.handle() for s in series]
     if any(s.several for s in series):
         handles.append(Patch(color="0.6", alpha=0.35, label="min–max over seeds"))
     if _mark_not_arrived(ax_top, ax_3d, series, arrived):
@@ -195,7 +198,7 @@ def trajectories(results: ResultSet) -> Figure:
         strip,
         handles,
         _marker_handles(geo[4]),
-        _footer(
+        _report_footer(
             results,
             left_out,
             "thin lines: single seeds; o: end point q(n); "
@@ -349,7 +352,7 @@ def time_series(results: ResultSet) -> Figure:
         ax.set_xlabel("time t [s]")
     for ax in axes.ravel():
         ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
-    handles = [
+    handles: list[Artist] = [
         Line2D([], [], color=g.colour, lw=min(lw, 3.0), label=g.label + _arrival_note(g, arrived))
         for g, lw in zip(gs_, widths(len(gs_)))
     ]
@@ -359,7 +362,7 @@ def time_series(results: ResultSet) -> Figure:
         strip,
         handles,
         [],
-        _footer(
+        _report_footer(
             results,
             left_out,
             "a curve ends where its flight ended; where curves coincide the wider lies below",
@@ -391,9 +394,11 @@ def sweep(results: ResultSet) -> Figure:
     strip_h = rows * LEGEND_ROW_IN + 0.45
     height = 2.3 * len(metrics)
     fig = _new_figure(max(9.0, 4.8 * len(x_keys) + 1.2), height + strip_h)
-    main, strip = fig.subfigures(2, 1, height_ratios=[height, strip_h])
+    main, strip = cast(Sequence[SubFigure], fig.subfigures(2, 1, height_ratios=[height, strip_h]))
     axes = main.subplots(len(metrics), len(x_keys), squeeze=False, sharex="col")
-    legends = strip.subfigures(1, len(x_keys), squeeze=False)[0] if len(x_keys) > 1 else [strip]
+    legends: Sequence[Any] = (
+        strip.subfigures(1, len(x_keys), squeeze=False)[0] if len(x_keys) > 1 else [strip]
+    )
     several_seeds = frame.groupby([*x_keys, "method"], dropna=False)["seed"].nunique().max() > 1
     any_missed = False
     for col, (x_key, curves) in enumerate(zip(x_keys, columns)):
@@ -431,7 +436,7 @@ def sweep(results: ResultSet) -> Figure:
         bottom = axes[-1, col]
         bottom.set_xlabel(f"{name} [{unit}]" if unit else name)
         if not numeric:
-            bottom.set_xticks(list(position.values()), [format_value(v) for v in xs_all])
+            bottom.set_xticks(list(position.values()), [formatting.short(v) for v in xs_all])
         elif all(float(v).is_integer() for v in xs_all) and len(xs_all) <= 12:
             bottom.set_xticks([float(v) for v in xs_all])
         axes[0, col].set_title(f"against {x_key}")
@@ -456,7 +461,7 @@ def sweep(results: ResultSet) -> Figure:
     strip.text(
         0.004,
         0.02,
-        _footer_text(results, " · ".join(notes)),
+        footer_text(results, " · ".join(notes)),
         ha="left",
         va="bottom",
         fontsize=7.5,
@@ -471,7 +476,7 @@ def varied_keys(results: ResultSet) -> list[str]:
     return [key for key, values in results.scenario.sweep if len(set(values)) > 1]
 
 
-def _sweep_column(frame, x_key: str, x_keys: Sequence[str]) -> list[tuple[str, object]]:
+def _sweep_column(frame, x_key: str, x_keys: Sequence[str]) -> list[tuple[str, Any]]:
     """The curves of one swept key's column: (label, cases), one per value of the other keys."""
     others = ["method", *(k for k in x_keys if k != x_key)]
     curves = group_cases(frame, others)
