@@ -108,6 +108,7 @@ def plot(
         PaperFigure | None,
         typer.Option(
             "--figure",
+            metavar="figN",  # the eight choices would not fit the help's column; named in the text
             show_default=False,
             help="Draw only this paper figure (fig2 ... fig9); default: each folder's figure, "
             "or its standard report if it names none.",
