@@ -24,10 +24,11 @@ from __future__ import annotations
 import difflib
 import tomllib
 from collections.abc import Sequence
+from typing import Any
 
-from .errors import UsageError
-from .scenario import Scenario, parse_scenario, scenario_to_dict
-from .scenario.loader import SWEEPABLE, USERS_COUNT
+from ..errors import UsageError
+from ..scenario import Scenario, parse_scenario, scenario_to_dict
+from ..scenario.loader import SWEEPABLE, USERS_COUNT
 
 TOP_LEVEL = ("name", "figure", "methods", "seeds")
 SETTABLE = (*TOP_LEVEL, *SWEEPABLE)
@@ -77,7 +78,7 @@ def apply_overrides(scenario: Scenario, assignments: Sequence[str], source: str)
     """
     if not assignments:
         return scenario
-    data = scenario_to_dict(scenario)
+    data: dict[str, Any] = scenario_to_dict(scenario)
     swept = dict(data.get("sweep", {}))
     for text in assignments:
         key, value = parse_assignment(text)
