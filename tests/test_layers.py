@@ -36,6 +36,7 @@ RANK = {name: i for i, name in enumerate(LAYERS)}
 ALIASES = {
     "__init__": "errors",  # the package itself: imported before any module, so it may import nothing above
     "__main__": "cli",
+    "formatting": "errors",  # value formatters: pure, import nothing of the package
     "pool": "runner",
     "sigint": "runner",
 }
