@@ -28,6 +28,7 @@ import pandas as pd
 
 from .. import store
 from ..errors import ScenarioError, UsageError
+from ..model.motion import next_position
 from ..records import STATUS_FAILED, TABLE_NAMES
 from ..scenario import Scenario, expand_cases, load_scenario
 from ..scenario.loader import EVE_RADIUS, FIGURES, USERS_COUNT
@@ -139,7 +140,7 @@ def trajectory_from_slots(
     v = slots[["vx_mps", "vy_mps", "vz_mps"]].to_numpy(float)
     d = slots[["dx_m", "dy_m", "dz_m"]].to_numpy(float)
     t = slots["t_s"].to_numpy(float)
-    end = q[-1] + v[-1] * slot_s + d[-1]
+    end = next_position(q[-1], v[-1], slot_s, d[-1])
     return Trajectory(case_id, np.append(t, t[-1] + slot_s), np.vstack([q, end]), bool(arrived))
 
 
