@@ -2,7 +2,7 @@
 
 - the one-pass cone restructuring compiles to cvxpy's own data, on every subproblem;
 - the Clarabel attempt on compiled data gives what ``problem.solve()`` gives, on every subproblem;
-- cvxpy is imported without scipy.stats, which still works afterwards.
+- cvxpy is imported without scipy.stats and scipy.optimize, which still work afterwards.
 """
 
 from __future__ import annotations
@@ -78,17 +78,23 @@ def test_many_cone_constraints_compile_in_bounded_memory():
 
 
 def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
-    """scipy.stats stays out of cvxpy's import by the subproblems, and is whole afterwards."""
+    """scipy.stats and scipy.optimize stay out of cvxpy's import by the subproblems, and are whole
+    afterwards."""
     import subprocess
     import sys
 
     code = (
         "import sys, uavsec_cli.subproblems, cvxpy\n"
         "assert 'scipy.stats' not in sys.modules, 'scipy.stats was imported with cvxpy'\n"
+        "assert 'scipy.optimize' not in sys.modules, 'scipy.optimize was imported with cvxpy'\n"
+        "assert 'SCIPY' in cvxpy.installed_solvers()\n"
         "entropy = sys.modules['cvxpy.atoms.quantum_rel_entr'].entropy\n"
         "assert abs(entropy([0.5, 0.5]) - 0.6931471805599453) < 1e-12\n"
         "import scipy.stats\n"
         "assert scipy.stats.norm.cdf(0.0) == 0.5 and hasattr(scipy.stats, '__path__')\n"
+        "from scipy import optimize\n"
+        "assert abs(optimize.brentq(lambda x: x - 0.25, 0.0, 1.0) - 0.25) < 1e-12\n"
+        "assert hasattr(optimize, '__path__')\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -15,7 +15,9 @@ tested with are the range pyproject.toml allows.
    removed once cvxpy is in, so ``import scipy.stats`` anywhere afterwards gets
    the real module. Where scipy.stats or cvxpy is already imported, or the
    stand-in is not enough (cvxpy asks for more of scipy.stats), cvxpy is
-   imported the ordinary way. ``uavsec_cli.subproblems`` imports this module
+   imported the ordinary way. scipy.optimize gets the same treatment: cvxpy
+   imports it only to learn that its SciPy solver is installed (never used
+   here), 0.3-0.6 s of every worker's start. ``uavsec_cli.subproblems`` imports this module
    first, so every subproblem's ``import cvxpy`` finds it done.
 
 2. **A one-pass cone restructuring** (:func:`block_diag_operator`). When cvxpy
@@ -45,12 +47,14 @@ tested with are the range pyproject.toml allows.
 
 from __future__ import annotations
 
+import importlib
 import sys
 import types
 from typing import Any
 
 TARGET = "cvxpy"
 STATS = "scipy.stats"
+OPTIMIZE = "scipy.optimize"
 
 
 # ----------------------------------------------------------------------------- 1. the import
@@ -63,24 +67,45 @@ def entropy(*args, **kwargs):
     return real(*args, **kwargs)
 
 
-def _stand_in() -> types.ModuleType:
+def _stand_in(name: str, attrs: dict[str, Any]) -> types.ModuleType:
+    """A module standing in for ``name`` while cvxpy is imported.
+
+    It offers ``attrs``; any other attribute asked of it imports the real
+    module (the stand-in steps aside first) and hands that attribute over.
+    """
     module = types.ModuleType(
-        STATS, "stand-in for scipy.stats while cvxpy is imported (uavsec_cli.subproblems.fast_path)"
+        name, f"stand-in for {name} while cvxpy is imported (uavsec_cli.subproblems.fast_path)"
     )
-    module.entropy = entropy  # type: ignore[attr-defined]
+    vars(module).update(attrs)
+
+    def __getattr__(attr: str) -> Any:
+        if attr.startswith("__"):
+            raise AttributeError(attr)
+        _remove(module)
+        return getattr(importlib.import_module(name), attr)
+
+    vars(module)["__getattr__"] = __getattr__  # module-level __getattr__ (PEP 562)
     return module
 
 
+def _stand_ins() -> list[types.ModuleType]:
+    """scipy.stats (cvxpy imports ``entropy`` from it) and scipy.optimize (cvxpy's check that
+    its SciPy solver is installed imports it, 0.3-0.6 s, for a solver never used here)."""
+    return [_stand_in(STATS, {"entropy": entropy}), _stand_in(OPTIMIZE, {})]
+
+
 def _remove(stand_in: types.ModuleType) -> None:
-    if sys.modules.get(STATS) is stand_in:
-        del sys.modules[STATS]
+    name = stand_in.__name__
+    if sys.modules.get(name) is stand_in:
+        del sys.modules[name]
     scipy = sys.modules.get("scipy")
-    if scipy is not None and vars(scipy).get("stats") is stand_in:
-        delattr(scipy, "stats")
+    short = name.rpartition(".")[2]
+    if scipy is not None and vars(scipy).get(short) is stand_in:
+        delattr(scipy, short)
 
 
-def _about_stats(err: ImportError) -> bool:
-    return (err.name or "").startswith(STATS) or STATS in str(err)
+def _about_stand_ins(err: ImportError) -> bool:
+    return any((err.name or "").startswith(name) or name in str(err) for name in (STATS, OPTIMIZE))
 
 
 def _forget_partial_cvxpy() -> None:
@@ -89,23 +114,30 @@ def _forget_partial_cvxpy() -> None:
 
 
 def import_cvxpy() -> types.ModuleType:
-    """cvxpy, imported with the scipy.stats stand-in in place when it is not imported yet."""
-    if TARGET in sys.modules or STATS in sys.modules:  # nothing to save
+    """cvxpy, imported with the scipy.stats and scipy.optimize stand-ins in place.
+
+    Where cvxpy, scipy.stats or scipy.optimize is imported already, there is
+    nothing to save and cvxpy is imported the ordinary way.
+    """
+    if any(name in sys.modules for name in (TARGET, STATS, OPTIMIZE)):
         import cvxpy
 
         return cvxpy
-    stand_in = _stand_in()
-    sys.modules[STATS] = stand_in
+    stand_ins = _stand_ins()
+    for module in stand_ins:
+        sys.modules[module.__name__] = module
     try:
         import cvxpy
     except ImportError as err:
-        if not _about_stats(err):
+        if not _about_stand_ins(err):
             raise
-        _remove(stand_in)
+        for module in stand_ins:
+            _remove(module)
         _forget_partial_cvxpy()
         import cvxpy  # the ordinary way
     finally:
-        _remove(stand_in)
+        for module in stand_ins:
+            _remove(module)
     return cvxpy
 
 
