@@ -32,24 +32,17 @@ LAYERS = (
     "cli",
 )
 RANK = {name: i for i, name in enumerate(LAYERS)}
-# Modules whose layer is not their own name (old and new layouts both).
+# Modules whose layer is not their own name.
 ALIASES = {
     "__init__": "errors",  # the package itself: imported before any module, so it may import nothing above
     "__main__": "cli",
     "formatting": "errors",  # value formatters: pure, import nothing of the package
-    "pool": "runner",
-    "sigint": "runner",
 }
-# Upward imports that are known and owned by other work: (importer, imported) layers.
-KNOWN_EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def layer_of(parts: tuple[str, ...]) -> str:
     """The layer of a module given by its path inside the package, e.g. ("control", "flight")."""
-    head = parts[0]
-    if head.startswith("cli_"):
-        return "cli"
-    head = ALIASES.get(head, head)
+    head = ALIASES.get(parts[0], parts[0])
     if head not in RANK:
         raise KeyError(f"uavsec_cli.{'.'.join(parts)}: no layer; add it to tests/test_layers.py")
     return head
@@ -79,7 +72,7 @@ def imported_modules(tree: ast.AST, parts: tuple[str, ...], is_package: bool):
                     yield node.lineno, (alias.name,)
 
 
-def violations(root: Path = PACKAGE, exceptions=frozenset()) -> list[str]:
+def violations(root: Path = PACKAGE) -> list[str]:
     """Every upward import under ``root`` (a package laid out as uavsec_cli), one line each."""
     found = []
     for path in sorted(root.rglob("*.py")):
@@ -90,7 +83,7 @@ def violations(root: Path = PACKAGE, exceptions=frozenset()) -> list[str]:
         tree = ast.parse(path.read_text(), filename=str(path))
         for line, target in imported_modules(tree, parts, is_package and len(rel.parts) > 1):
             theirs = layer_of(target)
-            if RANK[theirs] > RANK[mine] and (mine, theirs) not in exceptions:
+            if RANK[theirs] > RANK[mine]:
                 found.append(
                     f"{path.relative_to(root.parent)}:{line}: {mine} imports "
                     f"uavsec_cli.{'.'.join(target)} ({theirs}, a higher layer)"
@@ -120,7 +113,7 @@ def imports_by_layer(root: Path = PACKAGE) -> dict[str, set[str]]:
 
 
 def test_no_layer_imports_a_higher_one():
-    assert violations(exceptions=KNOWN_EXCEPTIONS) == []
+    assert violations() == []
 
 
 def test_the_numerical_core_imports_only_what_it_builds_on():
@@ -149,7 +142,7 @@ def write(root: Path, rel: str, text: str) -> None:
         ("scenario/schema.py", "from .. import store\n"),
         ("records.py", "from .control.case_runner import run_case\n"),
         ("control/flight.py", "from ..runner import Sweep\n"),
-        ("pool.py", "from .cli_run import run\n"),
+        ("runner/pool.py", "from ..cli.run import run\n"),
         ("__init__.py", "from . import subproblems\n"),
     ],
 )
@@ -166,7 +159,7 @@ def test_the_checker_flags_an_upward_import(tmp_path, rel, text):
     [
         ("control/flight.py", "from ..subproblems.base import SolveStats\nfrom . import metrics\n"),
         ("cli/app.py", "from ..runner.sweep import Sweep\nfrom . import common\n"),
-        ("cli_run.py", "from . import cli, store\nfrom .cli import app\n"),
+        ("cli/run.py", "from .. import store\nfrom .common import fail_bad_input\n"),
         ("runner/__init__.py", "from .pool import Pool\nfrom ..store import write_case\n"),
         ("subproblems/__init__.py", "from . import fast_path\n"),
     ],
