@@ -6,14 +6,14 @@ Everything here is SI; the subproblems apply the numerical scaling of docs/decis
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..model.channel import ChannelParams, channel_rows, gram, noise_power_w, steering_rows
 from ..model.motion import MotionLimits
 from ..model.power import PropulsionParams, hover_power
-from ..model.regions import grid_points, protected_points, true_position
+from ..model.regions import TRACK_POINTS, grid_points, protected_points, track_points, true_position
 from ..scenario.schema import Scenario, eavesdropper_regions, robust_design
 
 
@@ -58,6 +58,10 @@ class CaseData:
     power_bound: str  # P4's induced-power bound: "slack" | "tangent"
     goal_tolerance_m: float
     max_slots: int
+    # (T, 3) rows (x, y, r) of the discs whose protected points also follow the UAV (the robust
+    # design's discs of radius > 0): TRACK_POINTS more points each at every position
+    # (:func:`~uavsec_cli.model.regions.track_points`), after the fixed eve_points
+    eve_track: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def eve(self) -> np.ndarray:
@@ -66,8 +70,24 @@ class CaseData:
 
     @property
     def P(self) -> int:
-        """Number of protected points (part of the subproblems' shape)."""
-        return self.eve_points.shape[0]
+        """Number of protected points (part of the subproblems' shape): fixed ones, then those that follow the UAV."""
+        return self.eve_points.shape[0] + TRACK_POINTS * self.eve_track.shape[0]
+
+    def eve_points_at(self, q) -> np.ndarray:
+        """Every protected point (..., P, 3) [m] for UAV position(s) q (..., 3): eve_points, then the track points."""
+        q = np.asarray(q, dtype=float)
+        fixed = np.broadcast_to(self.eve_points, q.shape[:-1] + self.eve_points.shape)
+        if not self.eve_track.shape[0]:
+            return fixed
+        axis = np.asarray(self.channel.array_axis, dtype=float)
+        flat = q.reshape(-1, 3)
+        moving = np.array(
+            [
+                np.vstack([track_points(qi, row[:2], row[2], axis) for row in self.eve_track])
+                for qi in flat
+            ]
+        ).reshape(q.shape[:-1] + (-1, 3))
+        return np.concatenate([fixed, moving], axis=-2)
 
     @property
     def E(self) -> int:
@@ -106,11 +126,17 @@ class CaseData:
 
     def eve_rows(self, q) -> list[np.ndarray]:
         """g_p^H at q (..., 3) of every protected point p: a list of P arrays (..., N)."""
-        return [channel_rows(q, p, self.alpha_eve, self.channel) for p in self.eve_points]
+        if not self.eve_track.shape[0]:
+            return [channel_rows(q, p, self.alpha_eve, self.channel) for p in self.eve_points]
+        points = self.eve_points_at(q)
+        return [channel_rows(q, points[..., p, :], self.alpha_eve, self.channel) for p in range(self.P)]
 
     def eve_steerings(self, q) -> list[np.ndarray]:
         """Steering rows at q of every protected point: a list of P arrays (..., N)."""
-        return [steering_rows(q, p, self.channel) for p in self.eve_points]
+        if not self.eve_track.shape[0]:
+            return [steering_rows(q, p, self.channel) for p in self.eve_points]
+        points = self.eve_points_at(q)
+        return [steering_rows(q, points[..., p, :], self.channel) for p in range(self.P)]
 
     def user_steering(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -124,18 +150,22 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
     """The eavesdroppers' fields of CaseData: protected points, estimates, radii, true positions.
 
     The nominal design protects the estimates; the robust one, per disc, its
-    centre and ``robust.samples - 1`` rim points (one point at radius 0). A
-    true position not given is drawn in its disc from ``seed``.
+    centre and ``robust.samples - 1`` rim points (one point at radius 0), and
+    for each disc of radius > 0 the TRACK_POINTS points that follow the UAV
+    (``eve_track``). A true position not given is drawn in its disc from ``seed``.
     """
     regions = eavesdropper_regions(scenario)
     robust = robust_design(scenario)
     estimates = np.array([[r.position_m[0], r.position_m[1], 0.0] for r in regions])
     radii = np.array([r.error_radius_m for r in regions])
-    points, owner = [], []
+    points, owner, track, track_owner = [], [], [], []
     for e, (c, r) in enumerate(zip(estimates, radii)):
         pts = protected_points(c, r if robust else 0.0, scenario.robust.samples)
         points.append(pts)
         owner += [e] * len(pts)
+        if robust and r > 0.0:
+            track.append([c[0], c[1], r])
+            track_owner += [e] * TRACK_POINTS
     true = np.array(
         [
             [r.true_position_m[0], r.true_position_m[1], 0.0]
@@ -146,7 +176,8 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
     )
     return dict(
         eve_points=np.vstack(points),
-        eve_owner=np.array(owner),
+        eve_owner=np.array(owner + track_owner),
+        eve_track=np.array(track, dtype=float).reshape(-1, 3),
         eve_estimates=estimates,
         eve_radii=radii,
         eve_true=true,

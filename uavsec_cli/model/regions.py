@@ -85,3 +85,92 @@ def true_position(estimate, radius: float, seed: int, index: int) -> np.ndarray:
     return _ground(np.asarray(estimate, dtype=float)[:2]) + np.array(
         [r * np.cos(a), r * np.sin(a), 0.0]
     )
+
+
+# --------------------------------------------------------------------------- points that follow the UAV
+#
+# At a fixed steering angle (a fixed sin theta = a.(p - q)/|p - q|) an eavesdropper's rate
+# log2(1 + G |s^H w|^2 / (G |s^H m|^2 + sigma^2)) grows with its path gain G, i.e. as it comes
+# closer. So, level set by level set of sin theta, the worst point of a disc is the disc's point
+# closest to the UAV on it: a point of the rim, or an interior point where the distance is
+# stationary along the level set. On the ground the gradients of |p - q| and of sin theta are
+# parallel only where p - q is parallel to the array axis's horizontal part a_h: the interior
+# candidates lie on the chord of the disc along a_h through the UAV's ground point. The rim is
+# sampled by :func:`protected_points`; these points add, for the UAV's position q, the chord and
+# the two rim points where sin theta is largest and smallest (the disc's edges in the beam's
+# angle, where a beam aimed past the disc is heard best).
+
+TRACK_CHORD = 7  # interior points on the chord, equally spaced (the chord's ends are rim points)
+TRACK_POINTS = 2 + TRACK_CHORD  # per disc: the two sin-theta extremes of the rim, then the chord
+
+
+def _sin_theta(q: np.ndarray, p: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    diff = p - q
+    return (diff @ axis) / np.maximum(np.linalg.norm(diff, axis=-1), 1e-12)
+
+
+def rim_angle_extremes(q, centre, radius: float, axis) -> tuple[float, float]:
+    """Angles t (from the x axis) of the rim points c + r (cos t, sin t) with the largest and smallest sin theta.
+
+    sin theta(t) = (alpha + beta cos t + gamma sin t) / sqrt(delta + eps cos t + zeta sin t) with
+    d0 = c - q, alpha = a.d0, (beta, gamma) = r a_h, delta = |d0|^2 + r^2, (eps, zeta) = 2 r d0_h.
+    Its stationary points solve A C^2 + B S^2 + D C S + E C + F S = 0 (C = cos t, S = sin t),
+    a quartic in tan(t / 2); the extremes are among its real roots and t = pi.
+    """
+    q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
+    c = _ground(np.asarray(centre, dtype=float)[:2])
+    d0 = c - q
+    alpha = float(axis @ d0)
+    beta, gamma = radius * axis[0], radius * axis[1]
+    delta = float(d0 @ d0) + radius**2
+    eps, zeta = 2.0 * radius * d0[0], 2.0 * radius * d0[1]
+    A = gamma * eps - 0.5 * beta * zeta
+    B = 0.5 * gamma * eps - beta * zeta
+    D = 0.5 * (gamma * zeta - beta * eps)
+    E = gamma * delta - 0.5 * alpha * zeta
+    F = 0.5 * alpha * eps - beta * delta
+    coeffs = np.array([A - E, 2.0 * (F - D), 4.0 * B - 2.0 * A, 2.0 * (D + F), A + E])
+    scale = np.max(np.abs(coeffs))
+    roots = np.roots(coeffs / scale) if scale > 0.0 else np.array([])
+    real = np.real(roots[np.abs(np.imag(roots)) <= 1e-9 * np.maximum(1.0, np.abs(roots))])
+    t = np.concatenate([2.0 * np.arctan(real), [np.pi]])
+    rim = c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+    s = _sin_theta(q, rim, axis)
+    return float(t[np.argmax(s)]), float(t[np.argmin(s)])
+
+
+def track_points(q, centre, radius: float, axis, chord: int = TRACK_CHORD) -> np.ndarray:
+    """The points of one disc that follow the UAV at q (3,): (2 + chord, 3).
+
+    First the rim points of largest and smallest sin theta (:func:`rim_angle_extremes`), then
+    ``chord`` points equally spaced inside the chord along a_h through the UAV's ground point
+    (ends excluded). If that line misses the disc, or a_h = 0 (a vertical array, whose angle
+    depends on the distance alone), the chord points are the disc's point closest to the UAV's
+    ground point.
+    """
+    q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
+    c = _ground(np.asarray(centre, dtype=float)[:2])
+    t_hi, t_lo = rim_angle_extremes(q, c, radius, axis)
+    ext = c + radius * np.array([[np.cos(t_hi), np.sin(t_hi), 0.0], [np.cos(t_lo), np.sin(t_lo), 0.0]])
+    foot = np.array([q[0], q[1], 0.0])
+    a_h = np.array([axis[0], axis[1], 0.0])
+    norm = float(np.linalg.norm(a_h))
+    off = None
+    if norm > 1e-12:
+        u = a_h / norm
+        s0 = float(u @ (c - foot))  # the chord's middle is foot + s0 u
+        mid = foot + s0 * u
+        miss2 = float(np.sum((c - mid) ** 2))
+        if miss2 < radius**2:
+            half = np.sqrt(radius**2 - miss2)
+            s = s0 + half * (2.0 * np.arange(1, chord + 1) / (chord + 1) - 1.0)
+            off = foot + s[:, None] * u
+        else:
+            away = mid - c
+    else:
+        away = foot - c
+    if off is None:
+        n = float(np.linalg.norm(away))
+        nearest = c + away * (min(1.0, radius / n) if n > 0.0 else 0.0)
+        off = np.repeat(nearest[None], chord, axis=0)
+    return np.vstack([ext, off])

@@ -302,8 +302,9 @@ class TrajectoryProblem(Subproblem):
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
         ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
         rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
-        for point, gb in zip(data.eve_points, data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
-            eve = point / KM
+        points = data.eve_points_at(it.q[1 : S + 1]) / KM  # (S, P, 3): some follow the UAV
+        for e, gb in enumerate(data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
+            eve = points[:, e]  # (S, 3)
             ae = np.maximum(np.real(np.einsum("ja,jkab,jb->jk", gb, W, np.conj(gb))), 0.0)
             be = np.maximum(received_power(gb, M), 0.0)
             ue_n = np.maximum(np.sum((xn - eve) ** 2, axis=-1), U_FLOOR)
@@ -311,8 +312,8 @@ class TrajectoryProblem(Subproblem):
             slope_e = -dB
             Lce = 2.0 * (xn - eve)
             rows["slope_e"].append(slope_e)
-            rows["lin_e"].append(2.0 * slope_e[:, None] * eve[None])
-            rows["k_e"].append(slope_e * np.sum(eve**2) - slope_e * ue_n - fB)
+            rows["lin_e"].append(2.0 * slope_e[:, None] * eve)
+            rows["k_e"].append(slope_e * np.sum(eve**2, axis=-1) - slope_e * ue_n - fB)
             rows["lnA"].append(np.log(np.maximum((ae + be[:, None]) * gamma_e, TINY)))
             rows["Lc_e"].append(Lce)
             rows["L0_e"].append(ue_n - np.sum(Lce * xn, axis=-1))
