@@ -183,15 +183,22 @@ def test_nominal_design_leaks_where_the_robust_one_keeps_the_disc_within_r_max(o
         )
         assert not s["eve_outage"]
     assert robust.case["robust_design"] and not nominal.case["robust_design"]
-    assert robust.case["n_protected"] == 17 and nominal.case["n_protected"] == 1
+    # 17 fixed points (centre + 16 on the rim) and the 9 that follow the UAV
+    assert robust.case["n_protected"] == 17 + 9 and nominal.case["n_protected"] == 1
 
 
 def test_robust_design_phi_never_rises_over_p5_and_p6(off150):
     it = off150["robust"].iterations
+    steps = 0
     for before, after in zip(it, it[1:]):
         if after["stage"] in ("P5", "P6") and after["slot"] == before["slot"]:
             phi = before["penalized_objective"]
-            assert after["penalized_objective"] <= phi + 1e-6 * max(1.0, abs(phi)), (before, after)
+            # a step is as exact as its solve: Clarabel's "almost solved" (optimal_inaccurate)
+            # meets its reduced gap tolerance (reduced_tol_gap_rel = 5e-5), a full solve 1e-7
+            rtol = 5e-5 if after["status"].startswith("optimal_inaccurate") else 1e-6
+            assert after["penalized_objective"] <= phi + rtol * max(1.0, abs(phi)), (before, after)
+            steps += 1
+    assert steps >= 10
 
 
 TWO = {
@@ -301,6 +308,56 @@ def numpy_design_points(centre, radius: float, samples: int) -> np.ndarray:
     return np.array(pts)
 
 
+def numpy_track_points(q, centre, radius: float, axis, chord: int = 7) -> np.ndarray:
+    """The points that follow the UAV, as docs/uncertainty.md states them, found by search.
+
+    The rim points of largest and smallest sin theta (a dense scan of the rim, then golden-section
+    refinement), then ``chord`` points equally spaced inside the chord of the disc along the
+    array axis's ground direction through the UAV's ground point; if that line misses the disc,
+    equally spaced on the rim arc from the smallest to the largest through the point nearest it.
+    """
+    c = np.array([centre[0], centre[1], 0.0])
+
+    def rim(t):
+        return c + radius * np.array([np.cos(t), np.sin(t), 0.0])
+
+    def sin_theta(t):
+        d = rim(t) - q
+        return float(d @ axis / np.sqrt(d @ d))
+
+    def extreme(sign):
+        ts = np.linspace(0.0, 2 * np.pi, 4097)[:-1]
+        best = ts[np.argmax([sign * sin_theta(t) for t in ts])]
+        lo, hi = best - 2 * np.pi / 4096, best + 2 * np.pi / 4096
+        g = (np.sqrt(5) - 1) / 2
+        for _ in range(80):
+            a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+            if sign * sin_theta(a) > sign * sin_theta(b):
+                hi = b
+            else:
+                lo = a
+        return (lo + hi) / 2
+
+    t_hi, t_lo = extreme(1.0), extreme(-1.0)
+    u = np.array([axis[0], axis[1], 0.0])
+    u /= np.linalg.norm(u)
+    foot = np.array([q[0], q[1], 0.0])
+    mid = foot + (u @ (c - foot)) * u  # the line's point nearest the centre
+    miss = np.linalg.norm(mid - c)
+    f = np.arange(1, chord + 1) / (chord + 1)
+    if miss < radius:
+        half = np.sqrt(radius**2 - miss**2)
+        inner = [mid + (2 * fi - 1) * half * u for fi in f]
+    else:
+        t_near = np.arctan2(*(mid - c)[1::-1])
+        span = (t_hi - t_lo) % (2 * np.pi)
+        start = t_lo
+        if (t_near - t_lo) % (2 * np.pi) > span:
+            start, span = t_hi, 2 * np.pi - span
+        inner = [rim(start + span * fi) for fi in f]
+    return np.array([rim(t_hi), rim(t_lo), *inner])
+
+
 RECOMPUTE = """
 name = "recompute"
 seeds = [3]
@@ -349,8 +406,10 @@ def test_new_columns_recomputed_independently(tmp_path):
     true = np.array(true)
     np.testing.assert_allclose(case.eve_true_x_m, true[:, 0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(case.eve_true_y_m, true[:, 1], rtol=0, atol=1e-9)
-    assert bool(case.robust_design) and case.n_eavesdroppers == 2 and case.n_protected == 5 + 1
-    design = np.vstack([numpy_design_points(r.position_m, r.error_radius_m, 5) for r in regions])
+    # 5 points of the 120 m disc, 1 of the exact one, 9 that follow the UAV (the 120 m disc only)
+    assert bool(case.robust_design) and case.n_eavesdroppers == 2 and case.n_protected == 5 + 1 + 9
+    fixed = np.vstack([numpy_design_points(r.position_m, r.error_radius_m, 5) for r in regions])
+    axis = np.asarray(sc.uav.array_axis, float) / np.linalg.norm(sc.uav.array_axis)
     grid = np.vstack([numpy_disc(r.position_m, r.error_radius_m) for r in regions])
     assert len(grid) == 2 * 129
     r_max = sc.limits.r_max_bps_hz
@@ -369,6 +428,7 @@ def test_new_columns_recomputed_independently(tmp_path):
         w, m = slot_vectors(row, 2, 4)
         R = numpy_user_rates(sc, q, w, m)
         C_true, C_grid = numpy_eve_rates(sc, q, w, m, true), numpy_eve_rates(sc, q, w, m, grid)
+        design = np.vstack([fixed, numpy_track_points(q, regions[0].position_m, 120.0, axis)])
         C_design = numpy_eve_rates(sc, q, w, m, design)
         values = dict(
             eve_rate_true_bps_hz=C_true.max(),
@@ -432,7 +492,7 @@ def _two_regions():
 @pytest.mark.parametrize("cls", [BeamformingProblem, VectorBeamformingProblem])
 def test_p5_bound_per_point_is_tight_at_the_iterate_and_above_elsewhere(cls):
     data, it, W = _two_regions()
-    assert data.P == 10
+    assert data.P == 10 + 2 * 9  # 5 fixed points and 9 that follow the UAV, per disc
     prob = cls(data.K, data.N, it.v.shape[0], points=data.P)
     prob._set(it, data)
     for point, expect_tight in ((it.W, True), (W, False)):

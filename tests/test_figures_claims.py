@@ -18,6 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from uavsec_cli.cli import app
+from uavsec_cli.control.metrics import FEASIBLE_TOL, OUTAGE_RTOL
 from uavsec_cli.store import read_table
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -176,11 +177,12 @@ def test_fig8_robust_design_keeps_its_promise_where_the_nominal_one_leaks(result
     nominal, robust = widest[~widest.robust_design], widest[widest.robust_design]
     assert len(nominal) >= 2 and len(robust) == len(nominal)  # several seeds each
     assert (nominal.eve_outage_fraction >= 0.5).all()
-    if "vector" in str(results[0]):
-        # Known gap (docs/uncertainty.md): with the vector method the sampled design's worst grid
-        # point exceeded R_max by 6 % (17 points a disc) and 2.3 % (33) on one slot of this 200 m
-        # disc, above the 2 % tolerance. It must still leak far less than the nominal design.
-        assert (robust.eve_outage_fraction < nominal.eve_outage_fraction.min() / 2).all()
-    else:
-        assert (robust.eve_outage_fraction == 0.0).all()
+    # on every slot it marks feasible the robust design keeps the worst point of each disc's
+    # measuring grid within R_max + 2 % (the sampled design's tolerance), with both solver methods
+    assert (robust.eve_outage_fraction == 0.0).all()
+    slots = table(results, "fig8", "slots")
+    kept = slots[slots.case_id.isin(robust.case_id) & slots.feasible]
+    assert len(kept) >= len(slots[slots.case_id.isin(robust.case_id)]) - len(robust)
+    r_max = 0.5  # scenarios/ci/fig8.toml and scenarios/fig8.toml: limits.r_max_bps_hz
+    assert (kept.eve_rate_worst_bps_hz <= r_max * (1.0 + OUTAGE_RTOL) + FEASIBLE_TOL).all()
     assert robust.mean_secrecy_worst_bps_hz.min() >= nominal.mean_secrecy_worst_bps_hz.max()

@@ -129,7 +129,9 @@ class CaseData:
         if not self.eve_track.shape[0]:
             return [channel_rows(q, p, self.alpha_eve, self.channel) for p in self.eve_points]
         points = self.eve_points_at(q)
-        return [channel_rows(q, points[..., p, :], self.alpha_eve, self.channel) for p in range(self.P)]
+        return [
+            channel_rows(q, points[..., p, :], self.alpha_eve, self.channel) for p in range(self.P)
+        ]
 
     def eve_steerings(self, q) -> list[np.ndarray]:
         """Steering rows at q of every protected point: a list of P arrays (..., N)."""

@@ -144,33 +144,37 @@ def track_points(q, centre, radius: float, axis, chord: int = TRACK_CHORD) -> np
 
     First the rim points of largest and smallest sin theta (:func:`rim_angle_extremes`), then
     ``chord`` points equally spaced inside the chord along a_h through the UAV's ground point
-    (ends excluded). If that line misses the disc, or a_h = 0 (a vertical array, whose angle
-    depends on the distance alone), the chord points are the disc's point closest to the UAV's
-    ground point.
+    (its ends, on the rim, excluded). For a vertical array (a_h = 0, the angle depends on the
+    distance alone) the line runs through the ground point and the disc's centre (the x axis if
+    they coincide). If the line misses the disc, no interior point is a candidate and the chord
+    points go to the rim instead: equally spaced on the near arc, the arc from one extreme to the
+    other that passes the rim point closest to the line (ends excluded).
     """
     q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
     c = _ground(np.asarray(centre, dtype=float)[:2])
     t_hi, t_lo = rim_angle_extremes(q, c, radius, axis)
-    ext = c + radius * np.array([[np.cos(t_hi), np.sin(t_hi), 0.0], [np.cos(t_lo), np.sin(t_lo), 0.0]])
+    ext = c + radius * np.array(
+        [[np.cos(t_hi), np.sin(t_hi), 0.0], [np.cos(t_lo), np.sin(t_lo), 0.0]]
+    )
     foot = np.array([q[0], q[1], 0.0])
-    a_h = np.array([axis[0], axis[1], 0.0])
-    norm = float(np.linalg.norm(a_h))
-    off = None
-    if norm > 1e-12:
-        u = a_h / norm
-        s0 = float(u @ (c - foot))  # the chord's middle is foot + s0 u
-        mid = foot + s0 * u
-        miss2 = float(np.sum((c - mid) ** 2))
-        if miss2 < radius**2:
-            half = np.sqrt(radius**2 - miss2)
-            s = s0 + half * (2.0 * np.arange(1, chord + 1) / (chord + 1) - 1.0)
-            off = foot + s[:, None] * u
-        else:
-            away = mid - c
-    else:
-        away = foot - c
-    if off is None:
-        n = float(np.linalg.norm(away))
-        nearest = c + away * (min(1.0, radius / n) if n > 0.0 else 0.0)
-        off = np.repeat(nearest[None], chord, axis=0)
-    return np.vstack([ext, off])
+    u = np.array([axis[0], axis[1], 0.0])
+    if np.linalg.norm(u) <= 1e-12:
+        u = c - foot
+    if np.linalg.norm(u) <= 1e-12:
+        u = np.array([1.0, 0.0, 0.0])
+    u = u / np.linalg.norm(u)
+    s0 = float(u @ (c - foot))  # the line's point closest to the centre is foot + s0 u
+    away = foot + s0 * u - c
+    miss2 = float(away @ away)
+    fractions = np.arange(1, chord + 1) / (chord + 1)
+    if miss2 < radius**2:
+        s = s0 + np.sqrt(radius**2 - miss2) * (2.0 * fractions - 1.0)
+        inner = foot + s[:, None] * u
+    else:  # the near arc: from t_lo to t_hi through the angle of ``away``
+        t_near = float(np.arctan2(away[1], away[0]))
+        span = np.mod(t_hi - t_lo, 2.0 * np.pi)
+        if np.mod(t_near - t_lo, 2.0 * np.pi) > span:  # the near point is on the other arc
+            t_lo, span = t_hi, 2.0 * np.pi - span
+        t = t_lo + span * fractions
+        inner = c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+    return np.vstack([ext, inner])
