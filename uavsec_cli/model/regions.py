@@ -133,7 +133,13 @@ def rim_angle_extremes(q, centre, radius: float, axis) -> tuple[float, float]:
     scale = np.max(np.abs(coeffs))
     roots = np.roots(coeffs / scale) if scale > 0.0 else np.array([])
     real = np.real(roots[np.abs(np.imag(roots)) <= 1e-9 * np.maximum(1.0, np.abs(roots))])
-    t = np.concatenate([2.0 * np.arctan(real), [np.pi]])
+    t = 2.0 * np.arctan(real)
+    for _ in range(3):  # Newton on the stationarity condition: the roots to full precision
+        C, S = np.cos(t), np.sin(t)
+        h = A * C**2 + B * S**2 + D * C * S + E * C + F * S
+        dh = 2.0 * (B - A) * C * S + D * (C**2 - S**2) - E * S + F * C
+        t = t - np.where(np.abs(dh) > 1e-12 * scale, h / np.where(dh != 0.0, dh, 1.0), 0.0)
+    t = np.concatenate([t, [np.pi]])
     rim = c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
     s = _sin_theta(q, rim, axis)
     return float(t[np.argmax(s)]), float(t[np.argmin(s)])
