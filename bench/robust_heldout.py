@@ -166,7 +166,7 @@ def track(q, c, r, chord: int = TRACK_CHORD) -> np.ndarray:
     The rim points of largest and smallest sin theta (a scan of the rim, then bisection on the sign
     of d sin theta / dt), then TRACK_CHORD points equally spaced inside the chord y = q_y of the
     disc; if that line misses the disc, on the rim arc from the smallest to the largest that passes
-    the point nearest the line.
+    the point nearest the line, equally spaced in sin theta.
     """
     cen = ground(c)
 
@@ -207,7 +207,17 @@ def track(q, c, r, chord: int = TRACK_CHORD) -> np.ndarray:
         start = t_lo
         if (t_near - t_lo) % (2 * np.pi) > span:
             start, span = t_hi, 2 * np.pi - span
-        inner = [rim(start + span * fi) for fi in f]
+        s_a, s_b = sin_theta(start), sin_theta(start + span)
+        inner = []
+        for fi in f:  # bisection for sin theta = s_a + fi (s_b - s_a) along the arc
+            goal, lo, hi = s_a + fi * (s_b - s_a), 0.0, 1.0
+            for _ in range(60):
+                mid = (lo + hi) / 2
+                if (sin_theta(start + span * mid) - goal) * (s_b - s_a) > 0:
+                    hi = mid
+                else:
+                    lo = mid
+            inner.append(rim(start + span * (lo + hi) / 2))
     return np.array([rim(t_hi), rim(t_lo), *inner])
 
 

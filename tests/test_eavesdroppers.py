@@ -314,7 +314,8 @@ def numpy_track_points(q, centre, radius: float, axis, chord: int = 7) -> np.nda
     The rim points of largest and smallest sin theta (a dense scan of the rim, then golden-section
     refinement), then ``chord`` points equally spaced inside the chord of the disc along the
     array axis's ground direction through the UAV's ground point; if that line misses the disc,
-    equally spaced on the rim arc from the smallest to the largest through the point nearest it.
+    on the rim arc from the smallest to the largest through the point nearest it, equally spaced
+    in sin theta.
     """
     c = np.array([centre[0], centre[1], 0.0])
 
@@ -354,7 +355,17 @@ def numpy_track_points(q, centre, radius: float, axis, chord: int = 7) -> np.nda
         start = t_lo
         if (t_near - t_lo) % (2 * np.pi) > span:
             start, span = t_hi, 2 * np.pi - span
-        inner = [rim(start + span * fi) for fi in f]
+        s_a, s_b = sin_theta(start), sin_theta(start + span)
+        inner = []
+        for fi in f:  # where sin theta has passed the fraction fi of its range along the arc
+            lo, hi = 0.0, 1.0
+            for _ in range(60):
+                mid = (lo + hi) / 2
+                if (sin_theta(start + span * mid) - (s_a + fi * (s_b - s_a))) * (s_b - s_a) > 0:
+                    hi = mid
+                else:
+                    lo = mid
+            inner.append(rim(start + span * (lo + hi) / 2))
     return np.array([rim(t_hi), rim(t_lo), *inner])
 
 

@@ -153,8 +153,8 @@ def track_points(q, centre, radius: float, axis, chord: int = TRACK_CHORD) -> np
     (its ends, on the rim, excluded). For a vertical array (a_h = 0, the angle depends on the
     distance alone) the line runs through the ground point and the disc's centre (the x axis if
     they coincide). If the line misses the disc, no interior point is a candidate and the chord
-    points go to the rim instead: equally spaced on the near arc, the arc from one extreme to the
-    other that passes the rim point closest to the line (ends excluded).
+    points go to the rim instead: on the near arc, the arc from one extreme to the other that
+    passes the rim point closest to the line, equally spaced in sin theta (ends excluded).
     """
     q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
     c = _ground(np.asarray(centre, dtype=float)[:2])
@@ -178,9 +178,30 @@ def track_points(q, centre, radius: float, axis, chord: int = TRACK_CHORD) -> np
         inner = foot + s[:, None] * u
     else:  # the near arc: from t_lo to t_hi through the angle of ``away``
         t_near = float(np.arctan2(away[1], away[0]))
-        span = np.mod(t_hi - t_lo, 2.0 * np.pi)
+        start, span = t_lo, np.mod(t_hi - t_lo, 2.0 * np.pi)
         if np.mod(t_near - t_lo, 2.0 * np.pi) > span:  # the near point is on the other arc
-            t_lo, span = t_hi, 2.0 * np.pi - span
-        t = t_lo + span * fractions
-        inner = c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+            start, span = t_hi, 2.0 * np.pi - span
+        inner = _arc_points(q, c, radius, axis, start, span, fractions)
     return np.vstack([ext, inner])
+
+
+def _arc_points(q, c, radius: float, axis, start: float, span: float, fractions) -> np.ndarray:
+    """Rim points on the arc from angle ``start`` over ``span``, equally spaced in sin theta.
+
+    sin theta runs from one extreme to the other along the arc; the points sit where it has
+    passed the given fractions of that range (found by bisection on the arc's parameter), so
+    they crowd where the angle seen from the UAV changes fastest: below the UAV's closest pass.
+    """
+
+    def rim(t):
+        return c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+
+    s_a, s_b = _sin_theta(q, rim(np.array([start, start + span])), axis)
+    target = s_a + (s_b - s_a) * np.asarray(fractions, dtype=float)
+    sign = 1.0 if s_b >= s_a else -1.0
+    lo, hi = np.zeros_like(target), np.ones_like(target)
+    for _ in range(50):  # sign * (sin theta - target) rises along the arc
+        mid = 0.5 * (lo + hi)
+        above = sign * (_sin_theta(q, rim(start + span * mid), axis) - target) > 0.0
+        lo, hi = np.where(above, lo, mid), np.where(above, mid, hi)
+    return rim(start + span * 0.5 * (lo + hi))

@@ -94,20 +94,12 @@ _BOOKKEEPING_KEYS = ("name", "figure", "methods", "seeds", "sweep")
 DB_LIMIT = 3000.0
 # Positions and what moves them: squared distances must be finite numbers.
 MAGNITUDE_LIMIT = 1e150
-# Each key's rule, read from its field's metadata (schema.key).
+# Each key's rule, read from its field's metadata (schema.key) and applied by _apply_rules.
 _META: dict[str, Mapping[str, object]] = {
     f"{table}.{f.name}": f.metadata
     for table, cls in _TABLES.items()
     for f in dataclasses.fields(cls)
 }
-_BOUNDS: dict[str, tuple[str, float]] = {
-    k: (">", m["gt"]) if m["gt"] is not None else (">=", m["ge"])
-    for k, m in _META.items()
-    if m["gt"] is not None or m["ge"] is not None
-}
-_DB_KEYS = tuple(k for k, m in _META.items() if m["decibel"])
-_MAGNITUDE_KEYS = tuple(k for k, m in _META.items() if m["magnitude"])
-_CHOICES: dict[str, tuple[str, ...]] = {k: m["choices"] for k, m in _META.items() if m["choices"]}
 # The keys of one [[eavesdroppers]] table and their rules.
 _REGION_META: dict[str, Mapping[str, object]] = {
     f.name: f.metadata for f in dataclasses.fields(EavesdropperRegion)
@@ -115,6 +107,10 @@ _REGION_META: dict[str, Mapping[str, object]] = {
 # A true position counts as inside its disc up to this much round-off [m].
 DISC_TOLERANCE_M = 1e-9
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_T = typing.TypeVar("_T")
+if typing.TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+_D = typing.TypeVar("_D", bound="DataclassInstance")
 
 
 # --------------------------------------------------------------------------
@@ -165,7 +161,17 @@ def parse_scenario(data: Mapping[str, object], source: str = "<scenario>") -> Sc
             seeds=_parse_seeds(data.get("seeds", list(Scenario.seeds))),
             users=_parse_users(data.get("users")),
             eavesdroppers=_parse_eavesdroppers(data.get("eavesdroppers")),
-            **{name: _parse_table(name, cls, data.get(name, {})) for name, cls in _TABLES.items()},
+            # in _TABLES' order, so that the first bad table is the one named
+            uav=_parse_table("uav", UAV, data.get("uav", {})),
+            limits=_parse_table("limits", Limits, data.get("limits", {})),
+            channel=_parse_table("channel", Channel, data.get("channel", {})),
+            eavesdropper=_parse_table("eavesdropper", Eavesdropper, data.get("eavesdropper", {})),
+            weights=_parse_table("weights", Weights, data.get("weights", {})),
+            mpc=_parse_table("mpc", MPC, data.get("mpc", {})),
+            bcd=_parse_table("bcd", BCD, data.get("bcd", {})),
+            solver=_parse_table("solver", Solver, data.get("solver", {})),
+            disturbance=_parse_table("disturbance", Disturbance, data.get("disturbance", {})),
+            robust=_parse_table("robust", Robust, data.get("robust", {})),
         )
         scenario = dataclasses.replace(base, sweep=_parse_sweep(data.get("sweep", {}), base))
         for point in _sweep_points(scenario):
@@ -313,8 +319,9 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, object]:
         ):  # replaced by them: one or the other
             continue
         data[f.name] = {k: _plain(v) for k, v in value} if f.name == "sweep" else _plain(value)
-    for table in data.get("eavesdroppers", []):  # no true position given: TOML has no null
-        if table.get("true_position_m") is None:
+    regions = data.get("eavesdroppers", [])
+    for table in regions if isinstance(regions, list) else []:  # TOML has no null: no true
+        if isinstance(table, dict) and table.get("true_position_m") is None:  # position given
             table.pop("true_position_m", None)
     return data
 
@@ -376,7 +383,7 @@ def _unknown_reason(key: str, known: tuple[str, ...]) -> str:
     return f"unknown key (expected one of: {', '.join(known)})"
 
 
-def _parse_table(name: str, cls: type, raw: object) -> object:
+def _parse_table(name: str, cls: type[_D], raw: object) -> _D:
     """One ``[table]`` of plain values into its dataclass."""
     if not isinstance(raw, dict):
         raise _error(name, f"must be a table, got {_show(raw, kind=True)}")
@@ -395,21 +402,35 @@ def _parse_value(key: str, raw: object, where: str | None = None) -> object:
     """
     where = where or key
     value = _coerce(_FIELD_TYPES[key], raw, where)
-    if key in _BOUNDS:
-        _check_bound(where, value, *_BOUNDS[key])
-    if key in _MAGNITUDE_KEYS:
-        _check_magnitude(where, value)
-    if key in _DB_KEYS and not -DB_LIMIT <= value <= DB_LIMIT:
-        raise _error(
-            where,
-            f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
-            f"a finite, nonzero number), got {_show(value)}",
-        )
-    if key in _CHOICES and value not in _CHOICES[key]:
-        raise _error(where, f"must be one of {_choices(_CHOICES[key])}, got {_show(value)}")
-    if key == "uav.array_axis":
+    _apply_rules(where, value, _META[key])
+    if key == "uav.array_axis" and isinstance(value, tuple):
         value = _unit(where, value)
     return value
+
+
+def _apply_rules(where: str, value: object, rule: Mapping[str, object]) -> None:
+    """Check a parsed value against its field's rule (schema.key): bound, magnitude, decibel, choices.
+
+    The one place these rules are applied, for table keys, sweep values and ``[[eavesdroppers]]``.
+    """
+    gt, ge = rule.get("gt"), rule.get("ge")
+    if isinstance(value, (int, float)):
+        if isinstance(gt, (int, float)):
+            _check_bound(where, value, ">", gt)
+        elif isinstance(ge, (int, float)):
+            _check_bound(where, value, ">=", ge)
+    if rule.get("magnitude") and isinstance(value, (int, float, tuple)):
+        _check_magnitude(where, value)
+    if rule.get("decibel") and isinstance(value, (int, float)):
+        if not -DB_LIMIT <= value <= DB_LIMIT:
+            raise _error(
+                where,
+                f"must lie in [-{DB_LIMIT:g}, {DB_LIMIT:g}] dB (its linear value must be "
+                f"a finite, nonzero number), got {_show(value)}",
+            )
+    choices = rule.get("choices")
+    if isinstance(choices, tuple) and value not in choices:
+        raise _error(where, f"must be one of {_choices(choices)}, got {_show(value)}")
 
 
 def _coerce(hint: object, raw: object, where: str) -> object:
@@ -451,6 +472,11 @@ def _as_vector(raw: object, length: int, where: str) -> tuple[float, ...]:
     if not isinstance(raw, list) or len(raw) != length:
         raise _error(where, f"must be a list of {length} numbers, got {_show(raw, kind=True)}")
     return tuple(_as_float(x, f"{where}[{i}]") for i, x in enumerate(raw))
+
+
+def _as_vec2(raw: object, where: str) -> tuple[float, float]:
+    x, y = _as_vector(raw, 2, where)
+    return x, y
 
 
 def _check_magnitude(where: str, value: float | tuple[float, ...]) -> None:
@@ -502,28 +528,31 @@ def _parse_figure(raw: object) -> str | None:
 
 
 def _parse_methods(raw: object) -> tuple[str, ...]:
-    _check_nonempty_list(raw, "methods", "method names")
-    for i, method in enumerate(raw):
-        if method not in METHODS:
+    methods = []
+    for i, method in enumerate(_nonempty_list(raw, "methods", "method names")):
+        if not isinstance(method, str) or method not in METHODS:
             raise _error(
                 f"methods[{i}]", f"must be one of {_choices(METHODS)}, got {_show(method)}"
             )
-    return _no_repeats(raw, "methods")
+        methods.append(method)
+    return _no_repeats(methods, "methods")
 
 
 def _parse_seeds(raw: object) -> tuple[int, ...]:
-    _check_nonempty_list(raw, "seeds", "integers")
-    for i, seed in enumerate(raw):
-        _check_bound(f"seeds[{i}]", _as_int(seed, f"seeds[{i}]"), ">=", 0)
-    return _no_repeats(raw, "seeds")
+    seeds = []
+    for i, seed in enumerate(_nonempty_list(raw, "seeds", "integers")):
+        seeds.append(_as_int(seed, f"seeds[{i}]"))
+        _check_bound(f"seeds[{i}]", seeds[-1], ">=", 0)
+    return _no_repeats(seeds, "seeds")
 
 
-def _check_nonempty_list(raw: object, where: str, what: str) -> None:
+def _nonempty_list(raw: object, where: str, what: str) -> list[object]:
     if not isinstance(raw, list) or not raw:
         raise _error(where, f"must be a non-empty list of {what}, got {_show(raw, kind=True)}")
+    return raw
 
 
-def _no_repeats(values: list, where: str) -> tuple:
+def _no_repeats(values: list[_T], where: str) -> tuple[_T, ...]:
     """The values as a tuple; a repeat would duplicate cases, so it is an error."""
     for i, value in enumerate(values):
         if value in values[:i]:
@@ -531,28 +560,28 @@ def _no_repeats(values: list, where: str) -> tuple:
     return tuple(values)
 
 
-def _check_array_of_tables(raw: object, key: str, what: str) -> None:
-    """``raw`` must be a non-empty ``[[key]]`` array of tables (one ``what`` each)."""
+def _array_of_tables(raw: object, key: str, what: str) -> list[dict[str, object]]:
+    """``raw`` as a non-empty ``[[key]]`` array of tables (one ``what`` each)."""
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise _error(key, f"must be an array of tables ([[{key}]]), got {_show(raw, kind=True)}")
     if not raw:
         raise _error(key, f"must list at least one {what}")
+    return [t for t in raw if isinstance(t, dict)]
 
 
 def _parse_users(raw: object) -> tuple[User, ...]:
     """``[[users]]`` tables, at least one (none at all: see :func:`_require_placed`)."""
     if raw is None:  # an error, raised by _require_placed once the rest is checked
         return DEFAULT_USERS
-    _check_array_of_tables(raw, "users", "user")
     users = []
-    for i, table in enumerate(raw):
+    for i, table in enumerate(_array_of_tables(raw, "users", "user")):
         prefix = f"users[{i}]."
         _reject_unknown(table, ("position_m",), prefix)
         if "position_m" not in table:
             raise _error(
                 prefix + "position_m", "missing: every user needs a ground position [x, y]"
             )
-        position = _as_vector(table["position_m"], 2, prefix + "position_m")
+        position = _as_vec2(table["position_m"], prefix + "position_m")
         _check_magnitude(prefix + "position_m", position)
         users.append(User(position))
     return tuple(users)
@@ -566,9 +595,8 @@ def _parse_eavesdroppers(raw: object) -> tuple[EavesdropperRegion, ...]:
     """
     if raw is None:
         return ()
-    _check_array_of_tables(raw, "eavesdroppers", "eavesdropper")
     regions = []
-    for i, table in enumerate(raw):
+    for i, table in enumerate(_array_of_tables(raw, "eavesdroppers", "eavesdropper")):
         prefix = f"eavesdroppers[{i}]."
         _reject_unknown(table, tuple(_REGION_META), prefix)
         if "position_m" not in table:
@@ -576,21 +604,22 @@ def _parse_eavesdroppers(raw: object) -> tuple[EavesdropperRegion, ...]:
                 prefix + "position_m",
                 "missing: every eavesdropper needs an estimated ground position [x, y]",
             )
-        values = {}
-        for name, value in table.items():
+        vectors: dict[str, tuple[float, float]] = {}
+        radius = None
+        for name, raw_value in table.items():  # in file order: the first bad key is named
             where = prefix + name
-            value = (
-                float(_as_float(value, where))
-                if name == "error_radius_m"
-                else _as_vector(value, 2, where)
-            )
-            meta = _REGION_META[name]
-            if meta["ge"] is not None:
-                _check_bound(where, value, ">=", meta["ge"])
-            if meta["magnitude"]:
-                _check_magnitude(where, value)
-            values[name] = value
-        regions.append(EavesdropperRegion(**values))
+            if name == "error_radius_m":
+                radius = _as_float(raw_value, where)
+                _apply_rules(where, radius, _REGION_META[name])
+            else:
+                vectors[name] = _as_vec2(raw_value, where)
+                _apply_rules(where, vectors[name], _REGION_META[name])
+        region = EavesdropperRegion(
+            vectors["position_m"], true_position_m=vectors.get("true_position_m")
+        )
+        regions.append(
+            region if radius is None else dataclasses.replace(region, error_radius_m=radius)
+        )
     return tuple(regions)
 
 
@@ -664,8 +693,7 @@ def _check_sweep_key(key: str, where: str) -> None:
 def _parse_sweep_value(key: str, raw: object, where: str, base: Scenario) -> object:
     if key == EVE_RADIUS:
         value = _as_float(raw, where)
-        _check_bound(where, value, ">=", _REGION_META["error_radius_m"]["ge"])
-        _check_magnitude(where, value)
+        _apply_rules(where, value, _REGION_META["error_radius_m"])
         return value
     if key != USERS_COUNT:
         return _parse_value(key, raw, where)
@@ -680,8 +708,12 @@ def _parse_sweep_value(key: str, raw: object, where: str, base: Scenario) -> obj
 def _set_key(scenario: Scenario, key: str, value: object) -> Scenario:
     """One sweep value applied: ``table.field`` or ``users.count``."""
     if key == USERS_COUNT:
+        if not isinstance(value, int):
+            raise TypeError(f"{key} takes an integer, got {value!r}")
         return dataclasses.replace(scenario, users=scenario.users[:value])
     if key == EVE_RADIUS:
+        if not isinstance(value, (int, float)):
+            raise TypeError(f"{key} takes a number, got {value!r}")
         regions = tuple(
             dataclasses.replace(r, error_radius_m=value) for r in eavesdropper_regions(scenario)
         )
@@ -700,7 +732,7 @@ def _check_point(scenario: Scenario, point: tuple[tuple[str, object], ...]) -> N
         if not point:
             raise
         where = ", ".join(f"{k} = {_show(_plain(v))}" for k, v in point)
-        raise _error(err.key, f"{err.reason} (at sweep point {where})") from None
+        raise ScenarioError(f"{err.reason} (at sweep point {where})", key=err.key) from None
 
 
 def _check_consistency(s: Scenario) -> None:
@@ -788,14 +820,21 @@ def dumps_toml(data: Mapping[str, object]) -> str:
     for key, value in data.items():
         if isinstance(value, dict):
             lines += ["", f"[{_toml_key(key)}]", *_toml_pairs(value)]
-        elif _is_table(value):
+        elif isinstance(value, list) and _is_table(value):
             for table in value:
-                lines += ["", f"[[{_toml_key(key)}]]", *_toml_pairs(table)]
+                lines += ["", f"[[{_toml_key(key)}]]", *_toml_pairs(_mapping(table))]
     return "\n".join(lines) + "\n"
 
 
 def _toml_pairs(table: Mapping[str, object]) -> list[str]:
     return [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+
+
+def _mapping(value: object) -> Mapping[str, object]:
+    """A table of an array of tables (``_is_table`` checked that each is one)."""
+    if not isinstance(value, dict):
+        raise TypeError(f"not a table: {value!r}")
+    return value
 
 
 def _is_table(value: object) -> bool:
