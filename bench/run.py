@@ -881,6 +881,9 @@ def main() -> None:
         "robust": lambda out: __import__("robust").robust_eavesdroppers(
             out, args.quick
         ),  # bench/robust.py
+        "robust_heldout": lambda out: __import__("robust_heldout").robust_heldout(
+            out, args.quick
+        ),  # bench/robust_heldout.py
     }
     chosen = args.sections or list(sections)
     unknown = [n for n in chosen if n not in sections]

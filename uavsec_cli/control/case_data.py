@@ -7,6 +7,7 @@ Everything here is SI; the subproblems apply the numerical scaling of docs/decis
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
@@ -148,7 +149,19 @@ class CaseData:
         return steering_rows(q, self.eve, self.channel)
 
 
-def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.ndarray | bool]:
+class EavesdropperFields(TypedDict):
+    """The eavesdroppers' fields of CaseData (:func:`eavesdropper_geometry`)."""
+
+    eve_points: np.ndarray
+    eve_owner: np.ndarray
+    eve_track: np.ndarray
+    eve_estimates: np.ndarray
+    eve_radii: np.ndarray
+    eve_true: np.ndarray
+    robust: bool
+
+
+def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> EavesdropperFields:
     """The eavesdroppers' fields of CaseData: protected points, estimates, radii, true positions.
 
     The nominal design protects the estimates; the robust one, per disc, its
@@ -176,7 +189,7 @@ def eavesdropper_geometry(scenario: Scenario, seed: int = 0) -> dict[str, np.nda
             for e, (r, c) in enumerate(zip(regions, estimates))
         ]
     )
-    return dict(
+    return EavesdropperFields(
         eve_points=np.vstack(points),
         eve_owner=np.array(owner + track_owner),
         eve_track=np.array(track, dtype=float).reshape(-1, 3),

@@ -301,7 +301,9 @@ class TrajectoryProblem(Subproblem):
         # gbar.
         gamma_e = data.channel.g0 * KM ** (-data.alpha_eve) / data.sigma_e2
         ln_gamma_e = np.log(data.channel.g0) - data.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
-        rows = {name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")}
+        rows: dict[str, list[np.ndarray]] = {
+            name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")
+        }
         points = data.eve_points_at(it.q[1 : S + 1]) / KM  # (S, P, 3): some follow the UAV
         for e, gb in enumerate(data.eve_steerings(it.q[1 : S + 1])):  # gb (S, N)
             eve = points[:, e]  # (S, 3)
