@@ -3,7 +3,7 @@
 At the reference case (K = 4, N = 4, N_p = 5, tau = 3, SDP method), with one
 and with three eavesdroppers whose positions are known to within 150 m: the
 nominal design protects the estimates (1 or 3 points), the robust one 17
-points a disc (17 or 51). Reported per MPC step (slot 0, where the shapes are
+points a disc and 9 that follow the UAV (26 or 78). Reported per MPC step (slot 0, where the shapes are
 compiled, apart): median wall and solver time, and their ratio to the nominal
 design's; the slot-0 wall time (compilation); and what each design leaks
 (outage share, worst-case secrecy). Called from bench/run.py.
@@ -109,7 +109,7 @@ def robust_eavesdroppers(out: list[str], quick: bool) -> None:
     ]
     lines = [
         f"### Robust eavesdropper design: reference case, error radius {RADIUS_M:.0f} m, "
-        f"{SAMPLES} points a disc",
+        f"{SAMPLES} fixed points a disc and 9 that follow the UAV",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "|".join("---:" for _ in header) + "|",
