@@ -85,3 +85,123 @@ def true_position(estimate, radius: float, seed: int, index: int) -> np.ndarray:
     return _ground(np.asarray(estimate, dtype=float)[:2]) + np.array(
         [r * np.cos(a), r * np.sin(a), 0.0]
     )
+
+
+# --------------------------------------------------------------------------- points that follow the UAV
+#
+# At a fixed steering angle (a fixed sin theta = a.(p - q)/|p - q|) an eavesdropper's rate
+# log2(1 + G |s^H w|^2 / (G |s^H m|^2 + sigma^2)) grows with its path gain G, i.e. as it comes
+# closer. So, level set by level set of sin theta, the worst point of a disc is the disc's point
+# closest to the UAV on it: a point of the rim, or an interior point where the distance is
+# stationary along the level set. On the ground the gradients of |p - q| and of sin theta are
+# parallel only where p - q is parallel to the array axis's horizontal part a_h: the interior
+# candidates lie on the chord of the disc along a_h through the UAV's ground point. The rim is
+# sampled by :func:`protected_points`; these points add, for the UAV's position q, the chord and
+# the two rim points where sin theta is largest and smallest (the disc's edges in the beam's
+# angle, where a beam aimed past the disc is heard best).
+
+TRACK_CHORD = 7  # interior points on the chord, equally spaced (the chord's ends are rim points)
+TRACK_POINTS = 2 + TRACK_CHORD  # per disc: the two sin-theta extremes of the rim, then the chord
+
+
+def _sin_theta(q: np.ndarray, p: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    diff = p - q
+    return (diff @ axis) / np.maximum(np.linalg.norm(diff, axis=-1), 1e-12)
+
+
+def rim_angle_extremes(q, centre, radius: float, axis) -> tuple[float, float]:
+    """Angles t (from the x axis) of the rim points c + r (cos t, sin t) with the largest and smallest sin theta.
+
+    sin theta(t) = (alpha + beta cos t + gamma sin t) / sqrt(delta + eps cos t + zeta sin t) with
+    d0 = c - q, alpha = a.d0, (beta, gamma) = r a_h, delta = |d0|^2 + r^2, (eps, zeta) = 2 r d0_h.
+    Its stationary points solve A C^2 + B S^2 + D C S + E C + F S = 0 (C = cos t, S = sin t),
+    a quartic in tan(t / 2); the extremes are among its real roots and t = pi.
+    """
+    q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
+    c = _ground(np.asarray(centre, dtype=float)[:2])
+    d0 = c - q
+    alpha = float(axis @ d0)
+    beta, gamma = radius * axis[0], radius * axis[1]
+    delta = float(d0 @ d0) + radius**2
+    eps, zeta = 2.0 * radius * d0[0], 2.0 * radius * d0[1]
+    A = gamma * eps - 0.5 * beta * zeta
+    B = 0.5 * gamma * eps - beta * zeta
+    D = 0.5 * (gamma * zeta - beta * eps)
+    E = gamma * delta - 0.5 * alpha * zeta
+    F = 0.5 * alpha * eps - beta * delta
+    coeffs = np.array([A - E, 2.0 * (F - D), 4.0 * B - 2.0 * A, 2.0 * (D + F), A + E])
+    scale = np.max(np.abs(coeffs))
+    roots = np.roots(coeffs / scale) if scale > 0.0 else np.array([])
+    real = np.real(roots[np.abs(np.imag(roots)) <= 1e-9 * np.maximum(1.0, np.abs(roots))])
+    t = 2.0 * np.arctan(real)
+    for _ in range(3):  # Newton on the stationarity condition: the roots to full precision
+        C, S = np.cos(t), np.sin(t)
+        h = A * C**2 + B * S**2 + D * C * S + E * C + F * S
+        dh = 2.0 * (B - A) * C * S + D * (C**2 - S**2) - E * S + F * C
+        t = t - np.where(np.abs(dh) > 1e-12 * scale, h / np.where(dh != 0.0, dh, 1.0), 0.0)
+    t = np.concatenate([t, [np.pi]])
+    rim = c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+    s = _sin_theta(q, rim, axis)
+    return float(t[np.argmax(s)]), float(t[np.argmin(s)])
+
+
+def track_points(q, centre, radius: float, axis, chord: int = TRACK_CHORD) -> np.ndarray:
+    """The points of one disc that follow the UAV at q (3,): (2 + chord, 3).
+
+    First the rim points of largest and smallest sin theta (:func:`rim_angle_extremes`), then
+    ``chord`` points equally spaced inside the chord along a_h through the UAV's ground point
+    (its ends, on the rim, excluded). For a vertical array (a_h = 0, the angle depends on the
+    distance alone) the line runs through the ground point and the disc's centre (the x axis if
+    they coincide). If the line misses the disc, no interior point is a candidate and the chord
+    points go to the rim instead: on the near arc, the arc from one extreme to the other that
+    passes the rim point closest to the line, equally spaced in sin theta (ends excluded).
+    """
+    q, axis = np.asarray(q, dtype=float), np.asarray(axis, dtype=float)
+    c = _ground(np.asarray(centre, dtype=float)[:2])
+    t_hi, t_lo = rim_angle_extremes(q, c, radius, axis)
+    ext = c + radius * np.array(
+        [[np.cos(t_hi), np.sin(t_hi), 0.0], [np.cos(t_lo), np.sin(t_lo), 0.0]]
+    )
+    foot = np.array([q[0], q[1], 0.0])
+    u = np.array([axis[0], axis[1], 0.0])
+    if np.linalg.norm(u) <= 1e-12:
+        u = c - foot
+    if np.linalg.norm(u) <= 1e-12:
+        u = np.array([1.0, 0.0, 0.0])
+    u = u / np.linalg.norm(u)
+    s0 = float(u @ (c - foot))  # the line's point closest to the centre is foot + s0 u
+    away = foot + s0 * u - c
+    miss2 = float(away @ away)
+    fractions = np.arange(1, chord + 1) / (chord + 1)
+    if miss2 < radius**2:
+        s = s0 + np.sqrt(radius**2 - miss2) * (2.0 * fractions - 1.0)
+        inner = foot + s[:, None] * u
+    else:  # the near arc: from t_lo to t_hi through the angle of ``away``
+        t_near = float(np.arctan2(away[1], away[0]))
+        start, span = t_lo, np.mod(t_hi - t_lo, 2.0 * np.pi)
+        if np.mod(t_near - t_lo, 2.0 * np.pi) > span:  # the near point is on the other arc
+            start, span = t_hi, 2.0 * np.pi - span
+        inner = _arc_points(q, c, radius, axis, start, span, fractions)
+    return np.vstack([ext, inner])
+
+
+def _arc_points(q, c, radius: float, axis, start: float, span: float, fractions) -> np.ndarray:
+    """Rim points on the arc from angle ``start`` over ``span``, equally spaced in sin theta.
+
+    sin theta runs from one extreme to the other along the arc; the points sit where it has
+    passed the given fractions of that range (found by bisection on the arc's parameter), so
+    they crowd where the angle seen from the UAV changes fastest: below the UAV's closest pass.
+    """
+
+    def rim(t):
+        return c + radius * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=-1)
+
+    s_a, s_b = _sin_theta(q, rim(np.array([start, start + span])), axis)
+    target = s_a + (s_b - s_a) * np.asarray(fractions, dtype=float)
+    sign = 1.0 if s_b >= s_a else -1.0
+    lo, hi = np.zeros_like(target), np.ones_like(target)
+    for _ in range(50):  # sign * (sin theta - target) rises along the arc
+        mid = 0.5 * (lo + hi)
+        above = sign * (_sin_theta(q, rim(start + span * mid), axis) - target) > 0.0
+        lo, hi = np.where(above, lo, mid), np.where(above, mid, hi)
+    return rim(start + span * 0.5 * (lo + hi))
