@@ -139,7 +139,8 @@ class CaseData:
             return [channel_rows(q, p, self.radio.alpha_eve, self.channel) for p in self.eve_points]
         points = self.eve_points_at(q)
         return [
-            channel_rows(q, points[..., p, :], self.radio.alpha_eve, self.channel) for p in range(self.P)
+            channel_rows(q, points[..., p, :], self.radio.alpha_eve, self.channel)
+            for p in range(self.P)
         ]
 
     def eve_steerings(self, q) -> list[np.ndarray]:

@@ -305,7 +305,9 @@ class TrajectoryProblem(Subproblem):
         # Eavesdropper, per protected point: A_e = |gbar^H w_k|^2 + gbar^H M gbar, B_e = gbar^H M
         # gbar.
         gamma_e = data.channel.g0 * KM ** (-data.radio.alpha_eve) / data.sigma_e2
-        ln_gamma_e = np.log(data.channel.g0) - data.radio.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
+        ln_gamma_e = (
+            np.log(data.channel.g0) - data.radio.alpha_eve * np.log(KM) - np.log(data.sigma_e2)
+        )
         rows: dict[str, list[np.ndarray]] = {
             name: [] for name in ("slope_e", "lin_e", "k_e", "lnA", "Lc_e", "L0_e")
         }
