@@ -227,8 +227,9 @@ class Robust:
     samples: int = key(
         17,
         ge=1,
-        doc="protected points per disc of the robust design: its centre and "
-        "samples - 1 equally spaced on its rim",
+        doc="fixed protected points per disc of the robust design: its centre and "
+        "samples - 1 equally spaced on its rim (9 more per disc follow the UAV: "
+        "docs/uncertainty.md)",
     )
 
 
