@@ -21,14 +21,13 @@ The result is the resolved scenario that ``uavsec run`` stores in
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from collections.abc import Sequence
 from typing import Any
 
 from ..errors import UsageError
 from ..scenario import Scenario, parse_scenario, scenario_to_dict
-from ..scenario.loader import SWEEPABLE, USERS_COUNT
+from ..scenario.loader import SWEEPABLE, USERS_COUNT, closest_key
 
 TOP_LEVEL = ("name", "figure", "methods", "seeds")
 SETTABLE = (*TOP_LEVEL, *SWEEPABLE)
@@ -52,8 +51,8 @@ def parse_value(raw: str) -> object:
 
 
 def _unknown(key: str, known: Sequence[str], written: str) -> UsageError:
-    close = difflib.get_close_matches(key, known, n=1)
-    hint = f', did you mean "{close[0]}"?' if close else " (see `uavsec keys` for every key)"
+    close = closest_key(key, known)
+    hint = f', did you mean "{close}"?' if close else " (see `uavsec keys` for every key)"
     return UsageError(f"--set {written}: unknown key{hint}", key=key)
 
 

@@ -24,7 +24,7 @@ import re
 import sys
 import tomllib
 import typing
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -376,10 +376,29 @@ def _reject_unknown(table: Mapping[str, object], known: tuple[str, ...], prefix:
             raise _error(prefix + key, _unknown_reason(key, known))
 
 
+def closest_key(key: str, known: Iterable[str]) -> str | None:
+    """The known key a typo most likely meant, or None if none is close.
+
+    Each candidate is scored on its whole name and on its first len(key)
+    characters, so that a key typed without its unit suffix ("r_max" for
+    "r_max_bps_hz") finds it rather than a shorter key that shares fewer
+    letters ("z_max_m").
+    """
+
+    def score(candidate: str) -> float:
+        return max(
+            difflib.SequenceMatcher(None, key, candidate).ratio(),
+            difflib.SequenceMatcher(None, key, candidate[: len(key)]).ratio(),
+        )
+
+    best = max(known, key=score, default=None)
+    return best if best is not None and score(best) >= 0.6 else None
+
+
 def _unknown_reason(key: str, known: tuple[str, ...]) -> str:
-    close = difflib.get_close_matches(key, known, n=1)
+    close = closest_key(key, known)
     if close:
-        return f'unknown key, did you mean "{close[0]}"?'
+        return f'unknown key, did you mean "{close}"?'
     return f"unknown key (expected one of: {', '.join(known)})"
 
 
@@ -685,8 +704,8 @@ def _check_sweep_key(key: str, where: str) -> None:
     if head in _BOOKKEEPING_KEYS:
         raise _error(where, f'cannot be swept (sweep "table.key" values or "{USERS_COUNT}")')
     if key not in SWEEPABLE:
-        close = difflib.get_close_matches(key, SWEEPABLE, n=1)
-        hint = f', did you mean "{close[0]}"?' if close else ' (use "table.key" or "users.count")'
+        close = closest_key(key, SWEEPABLE)
+        hint = f', did you mean "{close}"?' if close else ' (use "table.key" or "users.count")'
         raise _error(where, f"unknown key{hint}")
 
 
