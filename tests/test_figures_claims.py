@@ -10,11 +10,14 @@ With ``pytest -m slow`` the same checks also run on the paper's own scenarios
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from table_digests import OUT as DIGESTS  # tests/table_digests.py
+from table_digests import folder_digests
 from typer.testing import CliRunner
 
 from uavsec_cli.cli import app
@@ -64,6 +67,24 @@ def table(results, name, kind="cases"):
 
 def cases(results, name):
     return table(results, name)
+
+
+def test_stored_tables_match_their_recorded_digests(results):
+    """Every CI scenario stores exactly what tests/data/ci_table_digests.json records, timing aside.
+
+    The digests were made by the code before the layer refactor and reproduced by it (fig8's
+    made again after the robust design's track points): a change that alters any stored value
+    of these flights fails here.
+    """
+    out, prefix = results
+    if prefix != "ci-":
+        pytest.skip("digests are recorded for the CI scenarios only")
+    solver = set(table(results, "fig2").method_solver).pop()
+    recorded = json.loads(DIGESTS.read_text())
+    expected = {k: v for k, v in recorded.items() if k.startswith(f"{solver}/")}
+    assert len(expected) == 4 * len(FIGURES), sorted(expected)
+    got = folder_digests(out, solver)
+    assert {k for k in got if got[k] != expected.get(k)} == set(), "stored tables changed"
 
 
 @pytest.mark.parametrize("fig", FIGURES)
