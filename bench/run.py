@@ -116,25 +116,19 @@ def reference(out: list[str]) -> dict:
     rebuild = measure(scenario(reuse=False, slots=4))
     rows = [
         [
-            "compiled (DPP, re-solve)",
-            comp["steps"],
-            ms(comp["wall_med"]),
-            ms(comp["wall_p95"]),
-            ms(comp["solver_med"]),
-            f"{comp['ratio']:.2f}",
-            f"{comp['wall_p95'] / comp['slot_s']:.4f}",
-            f"{comp['first_wall']:.2f}",
-        ],
-        [
-            "rebuild every solve (CVX way)",
-            rebuild["steps"],
-            ms(rebuild["wall_med"]),
-            ms(rebuild["wall_p95"]),
-            ms(rebuild["solver_med"]),
-            f"{rebuild['ratio']:.2f}",
-            f"{rebuild['wall_p95'] / rebuild['slot_s']:.4f}",
-            f"{rebuild['first_wall']:.2f}",
-        ],
+            label,
+            m["steps"],
+            ms(m["wall_med"]),
+            ms(m["wall_p95"]),
+            ms(m["solver_med"]),
+            f"{m['ratio']:.2f}",
+            f"{m['wall_p95'] / m['slot_s']:.4f}",
+            f"{m['first_wall']:.2f}",
+        ]
+        for label, m in (
+            ("compiled (DPP, re-solve)", comp),
+            ("rebuild every solve (CVX way)", rebuild),
+        )
     ]
     out.append(
         table(
