@@ -260,3 +260,76 @@ def test_the_parent_of_a_run_imports_nothing_heavy():
     assert not heavy & cli
     assert not {"pandas", "cvxpy", "scipy", "matplotlib", "distributed"} & parent
     assert not any(m.startswith("uavsec_cli.control") for m in parent)
+
+
+AT_GOAL = """
+name = "at-goal"
+methods = ["online_mpc"]
+seeds = [0, 1]
+
+[uav]
+start_m = [1000.0, 0.0, 600.0]
+goal_m = [1000.0, 0.0, 600.0]
+
+[[users]]
+position_m = [400.0, 200.0]
+
+[eavesdropper]
+position_m = [750.0, 150.0]
+"""
+
+
+def test_a_run_with_nothing_to_solve_imports_neither_cvxpy_nor_pandas(tmp_path):
+    """The whole run (production controller, cases in this process) of cases at their goal.
+
+    cvxpy (about a second) comes only with a problem to solve, and the result
+    tables are made without pyarrow's pandas path (half a second).
+    """
+    (tmp_path / "g.toml").write_text(AT_GOAL)
+    code = (
+        "import json, sys\n"
+        "from uavsec_cli.cli import app\n"
+        "try:\n"
+        f"    app(['run', {str(tmp_path / 'g.toml')!r}, '--out', {str(tmp_path / 'r')!r},"
+        " '--workers', '1'], prog_name='uavsec')\n"
+        "except SystemExit as exit:\n"
+        "    assert not exit.code, exit.code\n"
+        "print(json.dumps(sorted(sys.modules)))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = set(json.loads(done.stdout.splitlines()[-1]))
+    assert "uavsec_cli.control.case_runner" in loaded  # the cases did run here
+    assert not {"cvxpy", "pandas", "pyarrow.dataset", "uavsec_cli.subproblems"} & loaded
+    root = tmp_path / "r" / "at-goal"
+    assert store.completed_case_ids(root) and len(store.completed_case_ids(root)) == 2
+    assert set(store.read_table(root, "cases")["status"]) == {"ok"}
+
+
+def test_workers_preload_the_solver_only_for_a_sweep_that_solves(tmp_path):
+    at_goal = expand_cases(load_scenario_text(tmp_path, AT_GOAL))
+    flying = expand_cases(load_scenario_text(tmp_path, SCENARIO))
+    bcd_at_goal = expand_cases(
+        load_scenario_text(tmp_path, AT_GOAL.replace('["online_mpc"]', '["bcd"]'))
+    )
+    controller = cli_run.CASE_FN_PATH.rsplit(".", 1)[0]
+    assert cli_run.worker_preload(at_goal) == (controller,)
+    assert cli_run.worker_preload(flying) == (controller, cli_run.SOLVER_MODULE)
+    assert cli_run.worker_preload(bcd_at_goal) == (controller, cli_run.SOLVER_MODULE)
+    assert cli_run.worker_preload(at_goal + flying[:1])[-1] == cli_run.SOLVER_MODULE
+
+
+def load_scenario_text(tmp_path, text):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return load_scenario(path)
+
+
+def test_the_entry_script_imports_the_cli_only_when_called():
+    """Every worker imports the `uavsec` script as its main module: it must stay light."""
+    code = "import json, sys, uavsec_cli.__main__; print(json.dumps(sorted(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert not {"typer", "rich", "uavsec_cli.cli"} & set(json.loads(done.stdout))
+    script = subprocess.run(
+        [sys.executable, "-m", "uavsec_cli", "--help"], capture_output=True, text=True
+    )
+    assert script.returncode == 0 and "run" in script.stdout

@@ -14,7 +14,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from uavsec_cli.control.alternating import METHOD_CLASSES
+from uavsec_cli.control.alternating import method_classes
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario.schema import Scenario
@@ -43,7 +43,7 @@ def _compiled(cls, data, it):
 
 @pytest.mark.parametrize(
     "cls",
-    [TrajectoryProblem, *METHOD_CLASSES["sdp"], *METHOD_CLASSES["vector"]],
+    [TrajectoryProblem, *method_classes()["sdp"], *method_classes()["vector"]],
     ids=lambda c: c.__name__,
 )
 def test_the_compiled_problem_data_are_cvxpy_s_own(cls):
@@ -103,7 +103,7 @@ def test_cvxpy_is_imported_without_scipy_stats_which_still_works_after():
 def every_subproblem():
     """P4, P5 and P6 of both methods, compiled for a two-user, two-antenna case."""
     data = _data()
-    for method, (beams, noise) in METHOD_CLASSES.items():
+    for method, (beams, noise) in method_classes().items():
         for cls in (TrajectoryProblem, beams, noise):
             yield pytest.param(data, cls, id=f"{method}-{cls.__name__}")
 

@@ -10,6 +10,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from runner_doubles import fake_case, make_cases, make_scenario
 
 from uavsec_cli import store
@@ -207,3 +209,43 @@ def test_is_results_dir(root, tmp_path):
     assert not store.is_results_dir(tmp_path / "nope")
     (tmp_path / "plain").mkdir()
     assert not store.is_results_dir(tmp_path / "plain")
+
+
+_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+_CELLS = {
+    "double": st.one_of(st.none(), _FLOATS, st.integers(-(2**53), 2**53)),
+    "int64": st.one_of(st.none(), st.integers(-(2**63), 2**63 - 1)),
+    "bool": st.one_of(st.none(), st.booleans()),
+    "string": st.one_of(st.none(), st.text()),
+    "list<item: double>": st.one_of(st.none(), st.lists(_FLOATS, max_size=4)),
+}
+_TYPES = {str(t): t for t in (store.F64, store.I64, store.BOOL, store.STR, store.F64_LIST)}
+
+
+def _same(a, b) -> bool:
+    """Equal cells, NaN equal to NaN (Arrow's equals says NaN != NaN)."""
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b and type(a) is type(b)
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data(), name=st.sampled_from(sorted(_CELLS)))
+def test_arrow_arrays_are_those_pa_array_makes(data, name):
+    """The store's own conversion (no pandas) gives pa.array's arrays, nulls and NaNs included."""
+    typ = _TYPES[name]
+    cells = data.draw(st.lists(_CELLS[name], max_size=12))
+    ours, theirs = store.arrow_array(cells, typ), pa.array(cells, type=typ)
+    ours.validate(full=True)
+    assert ours.type == typ and ours.null_count == theirs.null_count
+    assert all(_same(a, b) for a, b in zip(ours.to_pylist(), theirs.to_pylist(), strict=True))
+
+
+@pytest.mark.parametrize(
+    "cells, typ", [(["1.5"], "double"), ([b"1"], "int64"), ([1], "bool"), ([0.0], "bool")]
+)
+def test_arrow_arrays_refuse_cells_of_another_type(cells, typ):
+    with pytest.raises(ValueError, match="column 'c'"):
+        store.arrow_array(cells, _TYPES[typ], "c")

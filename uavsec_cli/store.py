@@ -36,6 +36,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -156,8 +157,58 @@ def rows_to_table(rows: Sequence[Mapping], schema: pa.Schema, table: str = "") -
     arrays = []
     for f in schema:
         values = [_coerce(row.get(f.name), f.type, f.name) for row in rows]
-        arrays.append(pa.array(values, type=f.type))
+        arrays.append(arrow_array(values, f.type, f.name))
     return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def arrow_array(values: Sequence, typ: pa.DataType, column: str = "") -> pa.Array:
+    """An Arrow array of ``typ`` (one of the store's five types) from cells, None as null.
+
+    Built from numpy buffers rather than with ``pa.array``, whose first call
+    imports pandas (half a second) to ask whether the values are a pandas
+    object: a run's parent process then never imports pandas. NaN stays a
+    value, not a null, as with ``pa.array``. ``column`` names the column in
+    an error.
+    """
+    n = len(values)
+    present = [v is not None for v in values]
+    nulls = n - sum(present)
+    validity = _bits(present) if nulls else None
+    if typ == F64 or typ == I64:
+        if any(isinstance(v, (str, bytes)) for v in values):
+            raise ValueError(f"column {column!r} is {typ} but got text")
+        dtype = np.float64 if typ == F64 else np.int64
+        data = np.array([0 if v is None else v for v in values], dtype=dtype)
+        return pa.Array.from_buffers(typ, n, [validity, pa.py_buffer(data)], nulls)
+    if typ == BOOL:
+        if any(not isinstance(v, (bool, np.bool_)) for v in values if v is not None):
+            raise ValueError(f"column {column!r} is bool but got {values!r}")
+        return pa.Array.from_buffers(typ, n, [validity, _bits(values)], nulls)
+    if typ == STR:
+        encoded = [b"" if v is None else v.encode("utf-8") for v in values]
+        offsets = _offsets([len(b) for b in encoded])
+        return pa.Array.from_buffers(
+            typ, n, [validity, offsets, pa.py_buffer(b"".join(encoded))], nulls
+        )
+    if typ == F64_LIST:
+        lists = [() if v is None else v for v in values]
+        flat = np.array([x for v in lists for x in v], dtype=np.float64)
+        child = pa.Array.from_buffers(F64, len(flat), [None, pa.py_buffer(flat)], 0)
+        offsets = _offsets([len(v) for v in lists])
+        return pa.Array.from_buffers(typ, n, [validity, offsets], nulls, children=[child])
+    raise ValueError(f"column {column!r}: no Arrow conversion for type {typ}")
+
+
+def _bits(flags: Sequence) -> pa.Buffer:
+    """A little-endian bitmap (Arrow's validity and boolean layout) of truthy flags."""
+    return pa.py_buffer(np.packbits(np.array(flags, dtype=bool), bitorder="little"))
+
+
+def _offsets(lengths: Sequence[int]) -> pa.Buffer:
+    """Arrow's int32 offsets buffer for variable-length cells of these lengths."""
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    return pa.py_buffer(offsets)
 
 
 def case_tables(result: CaseResult, swept: Sequence[pa.Field] = ()) -> dict[str, pa.Table]:
@@ -347,11 +398,17 @@ def clean_partial(root: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def read_file(path: Path, columns: Sequence[str] | None = None) -> pa.Table:
+    """One Parquet file as a table (``pq.read_table`` would import pyarrow.dataset and pandas)."""
+    with pq.ParquetFile(path) as parquet:
+        return parquet.read(columns=columns)
+
+
 def stored_statuses(root: str | os.PathLike, case_ids: Iterable[str]) -> dict[str, str]:
     """The stored ``status`` of each given complete case."""
     out = {}
     for case_id in case_ids:
-        table = pq.read_table(case_path(Path(root), CASES, case_id), columns=["status"])
+        table = read_file(case_path(Path(root), CASES, case_id), columns=["status"])
         out[case_id] = table.column("status")[0].as_py()
     return out
 
@@ -361,7 +418,7 @@ def read_case_row(root: str | os.PathLike, case_id: str) -> dict | None:
     path = case_path(Path(root), CASES, case_id)
     if not path.is_file():
         return None
-    return pq.read_table(path).to_pylist()[0]
+    return read_file(path).to_pylist()[0]
 
 
 def stored_schema_matches(root: Path, case_id: str, schema: pa.Schema) -> bool:
@@ -383,7 +440,7 @@ def read_table(results_dir: str | os.PathLike, table: str) -> pd.DataFrame:
     ids = sorted(completed_case_ids(root) & _case_ids_in(root / table))
     if not ids:
         return schema.empty_table().to_pandas()
-    parts = [pq.read_table(case_path(root, table, cid)) for cid in ids]
+    parts = [read_file(case_path(root, table, cid)) for cid in ids]
     merged = pa.concat_tables(parts, promote_options="default")
     frame = merged.to_pandas()
     keys = [k for k in SCHEMA[table].sort_keys if k in frame.columns]

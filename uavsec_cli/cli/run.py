@@ -32,6 +32,7 @@ from .common import (
 from .tables import status_counts, summary_table
 
 CASE_FN_PATH = "uavsec_cli.control.case_runner.run_case"
+SOLVER_MODULE = "uavsec_cli.subproblems"  # the convex subproblems, and cvxpy (about 1 s to import)
 GB = 2**30
 MEMORY_MARGIN_GB = 1.0  # kept free of the workers' limits for this process and the system
 
@@ -61,6 +62,15 @@ def load_case_fn() -> Any:
     if importlib.util.find_spec(module) is None:
         raise ModuleNotFoundError(f"No module named {module!r}")
     return CaseFnRef(module, name)
+
+
+def worker_preload(cases: Sequence[Case]) -> tuple[str, ...]:
+    """What the workers import before their first case: the case function's module, and the
+    subproblems (cvxpy) if any case will solve one (not if every case starts at its goal)."""
+    from ..control.estimate import needs_solver
+
+    modules = (CASE_FN_PATH.rsplit(".", 1)[0],)
+    return modules + (SOLVER_MODULE,) if any(needs_solver(c) for c in cases) else modules
 
 
 def machine_memory_gb() -> float | None:
@@ -227,11 +237,7 @@ def run(
     from ..runner.sigint import sigint_to_main
 
     with sigint_to_main():  # first, so that every thread started later blocks SIGINT
-        if executor == Executor.local and workers > 1:
-            from ..runner import pool
-
-            pool.prestart()  # workers' imports overlap with this process's own
-        _check_executor(executor, scheduler)  # may import distributed (and numpy)
+        _check_executor(executor, scheduler)  # with dask: imports distributed
         limit = _max_memory_bytes(max_memory, workers, executor)
         _run(
             scenario,
@@ -261,14 +267,15 @@ def _max_memory_bytes(max_memory: float | None, workers: int, executor: Executor
 
 def _check_executor(executor: Executor, scheduler: str | None) -> None:
     """``--executor`` and ``--scheduler`` go together; exit 2 (nothing written) if not."""
-    from ..runner.dask_executor import DASK_MISSING, dask_available
-
     if executor == Executor.dask and not scheduler:
         fail_bad_input("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
     if executor != Executor.dask and scheduler is not None:
         fail_bad_input("--scheduler is only used with --executor dask")
-    if executor == Executor.dask and not dask_available():
-        fail_bad_input(DASK_MISSING)
+    if executor == Executor.dask:
+        from ..runner.dask_executor import DASK_MISSING, dask_available
+
+        if not dask_available():
+            fail_bad_input(DASK_MISSING)
 
 
 def _run(
@@ -284,21 +291,27 @@ def _run(
     max_memory: int | None = None,
 ) -> None:
     """The body of :func:`run`."""
-    from .. import store
     from ..control.estimate import case_cost
-    from ..runner import sweep
     from ..runner.spec import DaskCluster, LocalPool, Sweep
 
     prepared = None
     try:
         scenario_obj, cases, text = prepared = _prepare(scenario, out, rebuild, method, sets)
         case_fn = _case_fn_or_exit()
+        preload = worker_preload(cases)
+        if executor == Executor.local and workers > 1 and len(cases) > 1:
+            from ..runner import pool
+
+            pool.prestart(preload)  # the workers' imports overlap with this process's own
+        from .. import store  # pyarrow and the runner: imported while the fork server starts
+        from ..runner import sweep
+
         root = store.results_dir(out, scenario_obj.name)
         with exit_on_bad_input():  # the folder is in use by another run
             spec = (
                 DaskCluster(scheduler, max_memory)
                 if executor == Executor.dask and scheduler
-                else LocalPool(workers, max_memory)
+                else LocalPool(workers, max_memory, preload=preload)
             )
             rows = sweep.run_sweep(
                 Sweep(
@@ -317,10 +330,14 @@ def _run(
     except KeyboardInterrupt:
         if prepared is None:
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        from .. import store
+
         _interrupted(store.results_dir(out, prepared[0].name), prepared[1])
     except typer.Exit:
         raise
     except Exception as exc:  # internal failure: traceback to the log, one line to stderr
+        from .. import store
+
         where = log_traceback(
             store.results_dir(out, prepared[0].name) if prepared else out, RUN_ERROR_LOG
         )

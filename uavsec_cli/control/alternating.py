@@ -1,20 +1,26 @@
-"""The alternating loop of Algorithm 1: tau rounds of P4 -> P5.2 -> P6.1 (docs/model.md)."""
+"""The alternating loop of Algorithm 1: tau rounds of P4 -> P5.2 -> P6.1 (docs/model.md).
+
+The subproblems, and with them cvxpy (about a second to import), are imported
+when the first problem is built, not with this module: a case that starts at
+its goal imports none of them. A sweep with slots to solve has its workers'
+fork server import them up front (``uavsec_cli.runner.pool``).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..problem.case_data import CaseData
 from ..problem.iterate import Iterate
 from ..problem.objective import evaluate
-from ..subproblems.artificial_noise import ArtificialNoiseProblem
-from ..subproblems.base import SolveStats, Subproblem
-from ..subproblems.beamforming import BeamformingProblem
-from ..subproblems.trajectory import TrajectoryProblem
-from ..subproblems.vector_beams import VectorBeamformingProblem
-from ..subproblems.vector_noise import VectorNoiseProblem
+from ..scenario.schema import SOLVER_METHODS
+
+if TYPE_CHECKING:
+    from ..subproblems.base import SolveStats, Subproblem
+
+SOLVER_MODULE = "uavsec_cli.subproblems"  # what building a problem imports (cvxpy)
 
 
 class Stage(Protocol):
@@ -29,11 +35,18 @@ class Stage(Protocol):
 _PROBLEMS: dict[tuple, Subproblem] = {}
 _SETS: dict[tuple, Subproblems] = {}
 
-# [solver] method -> (P5, P6) classes; P4 (trajectory) is shared by both.
-METHOD_CLASSES: dict[str, tuple[type[Subproblem], type[Subproblem]]] = {
-    "sdp": (BeamformingProblem, ArtificialNoiseProblem),  # the paper: SDPs in lifted W, M
-    "vector": (VectorBeamformingProblem, VectorNoiseProblem),  # SCA in w_k, m directly
-}
+
+def method_classes() -> dict[str, tuple[type[Subproblem], type[Subproblem]]]:
+    """[solver] method -> its (P5, P6) classes; P4 (trajectory) is shared by both."""
+    from ..subproblems.artificial_noise import ArtificialNoiseProblem
+    from ..subproblems.beamforming import BeamformingProblem
+    from ..subproblems.vector_beams import VectorBeamformingProblem
+    from ..subproblems.vector_noise import VectorNoiseProblem
+
+    return {
+        "sdp": (BeamformingProblem, ArtificialNoiseProblem),  # the paper: SDPs in lifted W, M
+        "vector": (VectorBeamformingProblem, VectorNoiseProblem),  # SCA in w_k, m directly
+    }
 
 
 @dataclass
@@ -72,9 +85,9 @@ def subproblems_for(
     re-solved after; only the ``parts`` asked for are built (the others are
     None), so BCD's long P4 does not bring along P5/P6 of the same length.
     """
-    if method not in METHOD_CLASSES:
+    if method not in SOLVER_METHODS:
         raise ValueError(
-            f"unknown solver method {method!r}; expected one of {sorted(METHOD_CLASSES)}"
+            f"unknown solver method {method!r}; expected one of {sorted(SOLVER_METHODS)}"
         )
     descent = data.propulsion.descent_power
     shape_key = (
@@ -95,7 +108,9 @@ def subproblems_for(
     )
     if (parts, *shape_key) in _SETS:
         return _SETS[(parts, *shape_key)]
-    beams, noise = METHOD_CLASSES[method]
+    from ..subproblems.trajectory import TrajectoryProblem
+
+    beams, noise = method_classes()[method]
     builders: dict[str, Callable[[], Subproblem]] = {
         # points: the eavesdropper positions each eavesdropper-rate bound is written for
         "trajectory": lambda: TrajectoryProblem(
@@ -154,6 +169,8 @@ class SlotChunks:
 
     def step(self, it: Iterate, data: CaseData) -> tuple[Iterate, SolveStats]:
         """Solve every chunk from ``it``; return the merged iterate and the summed statistics."""
+        from ..subproblems.base import SolveStats
+
         new, H = it.copy(), self.inner.H
         solver_s = wall_s = 0.0
         statuses: list[tuple[int, int, str]] = []
@@ -182,6 +199,8 @@ def bcd_subproblems(
     chunk = min(BCD_CHUNK, slots)
     joint_p4 = subproblems_for(data, slots, reuse, method, parts=("trajectory",))
     chunked = subproblems_for(data, chunk, reuse, method, parts=("beamforming", "noise"))
+    from ..subproblems.base import Subproblem
+
     beams, noise = chunked.beamforming, chunked.noise
     assert isinstance(beams, Subproblem) and isinstance(noise, Subproblem)  # built just above
     return Subproblems(joint_p4.trajectory, SlotChunks(beams, slots), SlotChunks(noise, slots))

@@ -1,4 +1,5 @@
-"""A rough, relative estimate of a case's run time, so that a sweep starts its long cases first.
+"""A rough, relative estimate of a case's run time, so that a sweep starts its long cases first;
+and whether a case will solve anything at all, so that its workers import cvxpy only if so.
 
 Pure arithmetic on the scenario (no numpy, no solver), cheap enough for the
 parent process. Only the order matters: the estimate counts the slot-solves
@@ -23,6 +24,12 @@ def flight_slots(scenario) -> int:
     if distance <= scenario.mpc.goal_tolerance_m:
         return 0
     return min(scenario.mpc.max_slots, math.ceil(distance / (speed * scenario.limits.slot_s)) + 1)
+
+
+def needs_solver(case) -> bool:
+    """True if the case will build a convex problem: BCD always, an MPC flight unless it
+    starts at its goal (Algorithm 1 stops before its first slot)."""
+    return case.method == "bcd" or flight_slots(case.scenario) > 0
 
 
 def case_cost(case) -> float:

@@ -36,12 +36,14 @@ def run_pool(
     workers: int,
     reporter: Reporter | None = None,
     max_memory: int | None = None,
+    preload: Sequence[str] = (),
 ) -> Generator[CaseOutcome, None, None]:
     """Run cases in worker processes (:mod:`.pool`); yield outcomes as they complete.
 
     A worker that dies mid-case gives that case a failed outcome naming the
     cause; a new worker runs the remaining cases. With one worker and a
     reporter that shows slots, the running case's slots are reported.
+    ``preload``: modules the workers import before their first case.
     """
     # Workers only compute (no Arrow, no pandas there); this process makes the tables.
     task = functools.partial(pool.compute_task, case_fn=case_fn, max_memory=max_memory)
@@ -57,10 +59,7 @@ def run_pool(
             slot_bar.case_started(case)
         show_slot(i, n)
 
-    # pyarrow imports pandas on the first conversion of rows: have that happen
-    # now, while the fork server is still importing the controller.
-    pa.array([0.0])
-    events = pool.run_tasks(task, cases, workers, on_slot if show_slot else None)
+    events = pool.run_tasks(task, cases, workers, on_slot if show_slot else None, preload)
     with closing(events):
         for _kind, value in events:
             yield _outcome(value, swept)

@@ -1,12 +1,12 @@
 """Worker processes for cases: started by a fork server, replaced when one dies.
 
-Spawned workers each import numpy, scipy and cvxpy (seconds on a loaded
-machine) before their first case. A fork server imports them once, in a
-single-threaded process of its own, and forks each worker from it, so
-workers start at once without forking a threaded parent. ``uavsec run``
-starts the server first thing (:func:`prestart`), so its imports overlap
-with the parent's own. Where fork servers are unavailable, workers are
-spawned.
+Spawned workers would each import numpy, scipy and cvxpy (seconds on a
+loaded machine) before their first case. A fork server imports the modules
+a sweep's cases need (its ``preload``) once, in a single-threaded process of
+its own, and forks each worker from it, so workers start at once without
+forking a threaded parent. ``uavsec run`` starts the server as soon as it
+knows its cases (:func:`prestart`), so those imports overlap with the
+parent's own work. Where fork servers are unavailable, workers are spawned.
 
 :func:`run_tasks` hands one case at a time to each worker over a pipe and
 watches the workers' processes: a worker that dies mid-case (killed by the
@@ -34,25 +34,28 @@ if TYPE_CHECKING:
     from ..records import CaseResult
     from ..scenario.schema import Case
 
-PRELOAD = ["uavsec_cli.control.case_runner"]
 START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
 WAIT_S = 0.2  # longest wait for a worker before checking for Ctrl-C and memory [s]
 STOP_S = 5.0  # longest wait for a worker to exit when the pool closes [s]
 
 
-def context():
-    """The multiprocessing context for worker pools."""
-    if START_METHOD == "forkserver":
-        multiprocessing.set_forkserver_preload(PRELOAD)
+def context(preload: Sequence[str] = ()):
+    """The multiprocessing context for worker pools; a fork server started now imports ``preload``.
+
+    The fork server is started once per process, by its first worker (or by
+    :func:`prestart`); a later ``preload`` does not restart it.
+    """
+    if START_METHOD == "forkserver" and preload:
+        multiprocessing.set_forkserver_preload(list(preload))
     return multiprocessing.get_context(START_METHOD)
 
 
-def prestart() -> None:
-    """Start the fork server now, so it imports the controller while this process works."""
+def prestart(preload: Sequence[str] = ()) -> None:
+    """Start the fork server now, so it imports ``preload`` while this process works."""
     if START_METHOD == "forkserver":
         from multiprocessing import forkserver
 
-        multiprocessing.set_forkserver_preload(PRELOAD)
+        context(preload)
         forkserver.ensure_running()
 
 
@@ -297,6 +300,7 @@ def run_tasks(
     cases: Sequence,
     workers: int,
     on_slot: Callable[[Any, int, int], None] | None = None,
+    preload: Sequence[str] = (),
 ) -> Generator[tuple[str, Any], None, None]:
     """Run ``task(case, on_slot)`` for every case in ``workers`` processes, in the given order.
 
@@ -304,9 +308,10 @@ def run_tasks(
     for a case whose worker process ended before it answered; that worker
     is replaced while cases remain. ``on_slot(case, i, n)``, if given, is
     called in this process when a worker reports a finished slot. On any
-    exception (Ctrl-C included) the workers are terminated.
+    exception (Ctrl-C included) the workers are terminated. ``preload``: the
+    modules the workers import before their first case (see :func:`context`).
     """
-    ctx = context()
+    ctx = context(preload)
     queue = collections.deque(cases)
     pool: list[_Worker] = []
     finished = False

@@ -54,13 +54,17 @@ class LocalPool:
     on; with one worker, the cases run in this process (with a per-case slot
     bar) unless ``isolate`` asks for a worker process all the same.
     ``max_memory`` caps each case's address space [bytes] (RLIMIT_AS while
-    it runs); None: no limit.
+    it runs); None: no limit. ``preload`` names the modules the worker
+    processes import once, before their first case (in their fork server):
+    what the cases will need; the rest is imported by the first case that
+    needs it.
     """
 
     name: ClassVar[str] = "local"
     workers: int = 2
     max_memory: int | None = None
     isolate: bool = False
+    preload: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.workers < 1:

@@ -189,7 +189,9 @@ def _run_and_store(
         if workers == 1 and not ex.isolate:
             outcomes = local.run_inline(sweep.case_fn, todo, swept, bars, ex.max_memory)
         else:
-            outcomes = local.run_pool(sweep.case_fn, todo, swept, workers, bars, ex.max_memory)
+            outcomes = local.run_pool(
+                sweep.case_fn, todo, swept, workers, bars, ex.max_memory, ex.preload
+            )
         _store_each(root, outcomes, manifest, bars)
 
 
