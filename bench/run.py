@@ -3,8 +3,8 @@
 Run with ``make bench`` (or ``.venv/bin/python bench/run.py``); ``--quick`` runs a
 smaller grid. Prints each table and writes them to ``bench/results.md``;
 ``--sections bcd memory fixedcost`` runs only those and replaces them there,
-``--before REV`` adds that git revision's numbers to the memory and fixed-cost
-sections (e.g. the commit before a change).
+``--before REV [REV ...]`` adds those git revisions' numbers to the fixed-cost
+section, interleaved with this checkout's (the first also to the BCD section).
 
 What is measured (docs/decisions.md, "Speed"): ``step_wall_s`` is the wall time of a whole MPC
 step (warm start, tau rounds of P4/P5.2/P6.1 with parameter updates, exact-model
@@ -22,11 +22,13 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 from arrival import arrival  # bench/arrival.py, beside this file
 
 from uavsec_cli.control.alternating import alternate, subproblems_for
@@ -585,15 +587,45 @@ def import_time(modules: Sequence[str], rev: str | None = None) -> float:
     return float(done.stdout.strip())
 
 
-def run_time(path: Path, workers: int, rev: str | None = None) -> float:
-    """Wall time of `python -m uavsec_cli run` on a scenario file, interpreter start included."""
+ENTRY_SCRIPT = """import sys
+sys.path.insert(0, {code!r})
+from {module} import {name}
+if __name__ == "__main__":
+    sys.exit({name}())
+"""
+
+
+def entry_script(rev: str | None, folder: Path) -> Path:
+    """The `uavsec` command as pip writes it for revision ``rev``'s entry point, in ``folder``.
+
+    A sweep's workers import the command's script as their main module, so
+    what it imports is part of a run's cost; ``python -m`` would hide it.
+    """
+    if rev is None:
+        text = (HERE.parent / "pyproject.toml").read_text()
+    else:
+        text = subprocess.run(
+            ["git", "-C", str(HERE.parent), "show", f"{rev}:pyproject.toml"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+    module, name = tomllib.loads(text)["project"]["scripts"]["uavsec"].split(":")
+    script = folder / f"uavsec-{rev or 'now'}.py"
+    script.write_text(ENTRY_SCRIPT.format(code=str(code_of(rev)), module=module, name=name))
+    return script
+
+
+def run_time(path: Path, workers: int, rev: str | None = None) -> tuple[float, float]:
+    """Wall time of the `uavsec run` command on a scenario file, interpreter start included,
+    and the sum of its cases' own wall times (``wall_s``) [s]."""
     with tempfile.TemporaryDirectory() as out:
+        script = entry_script(rev, Path(out))
         t0 = time.perf_counter()
         subprocess.run(
             [
                 sys.executable,
-                "-m",
-                "uavsec_cli",
+                str(script),
                 "run",
                 str(path),
                 "--out",
@@ -605,7 +637,12 @@ def run_time(path: Path, workers: int, rev: str | None = None) -> float:
             check=True,
             capture_output=True,
         )
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        cases = sum(
+            pq.ParquetFile(f).read(columns=["wall_s"]).column(0)[0].as_py()
+            for f in Path(out).glob("*/cases/*.parquet")
+        )
+        return wall, cases
 
 
 def load_note() -> str:
@@ -721,7 +758,7 @@ methods = ["online_mpc", "offline_mpc"]
 seeds = [0, 1]
 [uav]
 start_m = [0.0, 0.0, 600.0]
-goal_m = [1500.0, 0.0, 600.0]
+goal_m = [2000.0, 0.0, 600.0]
 [limits]
 v_max_mps = 25.0
 [[users]]
@@ -738,18 +775,28 @@ max_slots = 30
 model = "gaussian"
 std_m = 3.0
 """
+EMPTY = "4 empty cases (start = goal)"
+SHORT = "4 short flights (8 slots; 2 methods x 2 seeds, K = 2, N = 4, N_p = 3)"
 
 
-def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
-    """A run's fixed cost: imports, compilation, and whole `uavsec run`s of empty and short sweeps."""
-    revs = [before, None] if before is not None else [None]
-    name = {before: f"at {before}", None: "now"}
+def fixed_cost(out: list[str], before: Sequence[str], repeats: int = 3) -> None:
+    """A run's fixed cost: imports, compilation, and whole `uavsec run`s of empty and short sweeps.
+
+    Every revision's measurement is repeated ``repeats`` times, the revisions
+    interleaved (so that they share the machine's load), and the fastest kept.
+    """
+    revs: list[str | None] = [*before, None]
+    name = {rev: f"at {rev}" if rev else "now" for rev in revs}
     parts = {
         "parent (uavsec_cli.cli, uavsec_cli.runner.sweep)": [
             "uavsec_cli.cli",
             "uavsec_cli.runner.sweep|uavsec_cli.runner",  # the runner was one module before
         ],
         "controller (uavsec_cli.control.case_runner)": ["uavsec_cli.control.case_runner"],
+        "controller and subproblems (cvxpy): what a case that solves imports": [
+            "uavsec_cli.control.case_runner",
+            "uavsec_cli.subproblems",
+        ],
     }
     rows = []
     for label, modules in parts.items():
@@ -758,57 +805,78 @@ def fixed_cost(out: list[str], before: str | None, repeats: int = 2) -> None:
     rows.append(
         [
             "compile P4 + P5.2 + P6.1 (K = 2, N = 4, N_p = 3): first solve minus re-solve",
-            *(f"{compile_cost(rev):.2f}" for rev in revs),
+            *(f"{min(compile_cost(rev) for _ in range(repeats)):.2f}" for rev in revs),
         ]
     )
-    runs = {}
+    runs: dict[tuple, tuple[float, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        files = {
-            "4 empty cases (start = goal)": Path(tmp) / "empty.toml",
-            "4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)": Path(tmp)
-            / "short.toml",
-        }
-        files["4 empty cases (start = goal)"].write_text(EMPTY_TOML)
-        files["4 short flights (2 methods x 2 seeds, K = 2, N = 4, N_p = 3)"].write_text(SHORT_TOML)
+        files = {EMPTY: Path(tmp) / "empty.toml", SHORT: Path(tmp) / "short.toml"}
+        files[EMPTY].write_text(EMPTY_TOML)
+        files[SHORT].write_text(SHORT_TOML)
         for label, path in files.items():
             for workers in (1, 2):
-                for rev in revs:  # interleaved: both revisions under the same load
-                    runs[label, workers, rev] = min(
-                        run_time(path, workers, rev) for _ in range(repeats)
-                    )
+                samples: dict[str | None, list[tuple[float, float]]] = {rev: [] for rev in revs}
+                for _ in range(repeats):
+                    for rev in revs:  # interleaved: every revision under the same load
+                        samples[rev].append(run_time(path, workers, rev))
+                for rev in revs:
+                    runs[label, workers, rev] = min(samples[rev])
                 rows.append(
                     [
                         f"`uavsec run`, {label}, --workers {workers}",
-                        *(f"{runs[label, workers, rev]:.2f}" for rev in revs),
+                        *(f"{runs[label, workers, rev][0]:.2f}" for rev in revs),
                     ]
                 )
             rows.append(
                 [
                     f"speed-up 2 workers / 1, {label}",
-                    *(f"{runs[label, 1, rev] / runs[label, 2, rev]:.2f}x" for rev in revs),
+                    *(f"{runs[label, 1, rev][0] / runs[label, 2, rev][0]:.2f}x" for rev in revs),
                 ]
             )
+        for rev in revs:  # the 2-worker run against the best it could do with its own cases
+            wall1, cases1 = runs[SHORT, 1, rev]
+            runs[SHORT, "ideal", rev] = (wall1 - cases1 / 2, 0.0)
+        rows.append(
+            [
+                f"{SHORT}: the cases' own wall times, summed (1 worker)",
+                *(f"{runs[SHORT, 1, rev][1]:.2f}" for rev in revs),
+            ]
+        )
+        rows.append(
+            [
+                f"{SHORT}: 1 worker's wall less half its cases' (2 ideal workers)",
+                *(f"{runs[SHORT, 'ideal', rev][0]:.2f}" for rev in revs),
+            ]
+        )
     out.append(
         table(
-            f"Fixed cost of a run [s] (min of {repeats}; fresh processes)",
+            f"Fixed cost of a run [s] (fastest of {repeats}; fresh processes)",
             ["what", *(name[rev] for rev in revs)],
             rows,
         )
     )
     out.append(
-        f"Measured on a shared machine, {load_note()}: the two revisions were run "
-        "interleaved, so their ratio is the comparison; absolute times are the load's.\n"
+        f"Measured with {load_note()} at the end, the revisions interleaved, so the ratios "
+        "between the columns are the comparison; absolute times are this machine's. A run is "
+        "the `uavsec` command as pip installs it for that revision (its workers import the "
+        "command's script as their main module).\n"
     )
     out.append(FIXED_COST_NOTE)
 
 
 FIXED_COST_NOTE = (
     'What changed (docs/decisions.md, "A run\'s fixed cost"): the parent imports neither pandas '
-    "(read lazily) nor the controller (the workers import the case function by name, from a fork "
-    "server started first thing); cvxpy comes without scipy.stats; workers only compute and the "
-    "parent makes the Arrow tables (pyarrow's first conversion imports pandas, done while the fork "
-    "server imports); a case at its goal builds no subproblem. A 2-worker speed-up needs a free "
-    "core: under the load above there was none, so the ratios say little about a quiet machine.\n"
+    "nor the controller: its tables are built from numpy buffers (pyarrow's `pa.array` imports "
+    "pandas on its first call) and Parquet files are read one by one (`pq.read_table` imports "
+    "pyarrow.dataset, and pandas with it); cvxpy is imported without scipy.stats and "
+    "scipy.optimize, and only when a case builds its first problem; the workers' fork server "
+    "starts as soon as the cases are known and imports cvxpy only for a sweep that solves "
+    "something; the `uavsec` script imports the CLI only when called (each worker imports the "
+    "script); workers only compute and the parent makes the tables. What a worker still pays "
+    "before its first slot: importing cvxpy and compiling its shapes' problems (each worker "
+    "compiles its own: about 1 s each for the short flights). Those costs run side by side on "
+    "2 workers, so they do not shrink with a second worker; the last two rows show how much of "
+    "the 1-worker run a second worker could take at best.\n"
 )
 
 COMPILE = r"""
@@ -873,7 +941,9 @@ def main() -> None:
     parser.add_argument(
         "--before",
         metavar="REV",
-        help="also measure memory and fixed cost on this git revision's code",
+        nargs="+",
+        default=[],
+        help="also measure the fixed cost on these git revisions' code (BCD: the first)",
     )
     args = parser.parse_args()
     head = [
@@ -887,9 +957,9 @@ def main() -> None:
         "throughput": lambda out: throughput(out),
         "methods": lambda out: methods(out, args.quick),
         "unseen": lambda out: unseen(out, args.quick),
-        "bcd": lambda out: bcd_scaling(out, args.before, args.quick),
+        "bcd": lambda out: bcd_scaling(out, args.before[0] if args.before else None, args.quick),
         "memory": lambda out: memory_per_method(out),
-        "fixedcost": lambda out: fixed_cost(out, args.before),
+        "fixedcost": lambda out: fixed_cost(out, args.before),  # revisions interleaved
         "arrival": lambda out: arrival(out, args.quick),
         "robust": lambda out: __import__("robust").robust_eavesdroppers(
             out, args.quick
