@@ -25,6 +25,7 @@ import time
 import tomllib
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -207,53 +208,52 @@ def growth(rows) -> str:
     )
 
 
-def throughput(out: list[str]) -> None:
+def throughput(out: list[str], repeats: int = 2) -> None:
     """4-case paper-size sweeps through `uavsec run`, each in a fresh process, 1 and 2 workers.
 
-    Flights of 30 slots (the reference flight takes longer to arrive) and of
-    10 slots, where the fixed cost of a run (start-up, imports, compilation:
-    about 2 s) weighs most.
+    Whole reference flights (they arrive in 8 slots) and flights cut at 3
+    slots, where a run's fixed cost (start-up, imports, compilation) weighs
+    most. The slots column is what the stored cases flew; each wall time is
+    the fastest of ``repeats`` runs, 1 and 2 workers interleaved.
     """
     rows, speedups = [], []
-    for slots in (30, 10):
-        sc = dataclasses.replace(scenario(slots=slots, name="bench-sweep"), seeds=(0, 1, 2, 3))
-        times = {}
+    for cap in (80, 3):
+        sc = dataclasses.replace(scenario(slots=cap, name="bench-sweep"), seeds=(0, 1, 2, 3))
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "sweep.toml"
             path.write_text(scenario_to_toml(sc))
-            for workers in (1, 2):
-                t0 = time.perf_counter()
-                subprocess.run(
-                    [
-                        sys.executable,
-                        "-m",
-                        "uavsec_cli",
-                        "run",
-                        str(path),
-                        "--out",
-                        str(Path(tmp) / f"w{workers}"),
-                        "--workers",
-                        str(workers),
-                    ],
-                    check=True,
-                    capture_output=True,
-                )
-                times[workers] = time.perf_counter() - t0
-                rows.append(
-                    [slots, workers, 4, f"{times[workers]:.1f}", f"{60 * 4 / times[workers]:.1f}"]
-                )
-        speedups.append(f"{times[1] / times[2]:.2f}x with {slots}-slot flights")
+            samples: dict[int, list[Run]] = {1: [], 2: []}
+            for _ in range(repeats):
+                for workers in samples:
+                    samples[workers].append(run_time(path, workers))
+        best = {w: min(runs, key=lambda r: r.wall) for w, runs in samples.items()}
+        for workers, run in best.items():
+            rows.append(
+                [
+                    run.slots_flown,
+                    workers,
+                    len(run.slots),
+                    f"{run.wall:.1f}",
+                    f"{60 * len(run.slots) / run.wall:.1f}",
+                ]
+            )
+        speedups.append(
+            f"{best[1].wall / best[2].wall:.2f}x with {best[1].slots_flown}-slot flights"
+        )
     out.append(
         table(
             "Sweep throughput: `uavsec run`, 4 cases (K = 4, N = 4, N_p = 5, tau = 3, "
-            "seeds 0-3, no disturbance), process start and compilation included",
-            ["slots per flight", "workers", "cases", "wall [s]", "cases / min"],
+            f"seeds 0-3, no disturbance; fastest of {repeats}), process start and compilation "
+            "included",
+            ["slots flown", "workers", "cases", "wall [s]", "cases / min"],
             rows,
         )
     )
     out.append(
-        f"Speed-up with 2 workers: **{speedups[0]}**, {speedups[1]} (a run's fixed "
-        "cost, about 2 s of start-up, imports and compilation, weighs more on short flights).\n"
+        f"Speed-up with 2 workers: **{speedups[0]}** (whole flights), {speedups[1]} (cut "
+        "short): each worker imports cvxpy and compiles its problems (about 3 s at K = 4, "
+        "N = 4), side by side, so those seconds do not shrink with a second worker. "
+        f"{load_note()}.\n"
     )
 
 
@@ -616,9 +616,22 @@ def entry_script(rev: str | None, folder: Path) -> Path:
     return script
 
 
-def run_time(path: Path, workers: int, rev: str | None = None) -> tuple[float, float]:
-    """Wall time of the `uavsec run` command on a scenario file, interpreter start included,
-    and the sum of its cases' own wall times (``wall_s``) [s]."""
+@dataclass
+class Run:
+    """One `uavsec run`: its wall time, its cases' own wall times summed, their slots flown."""
+
+    wall: float
+    case_wall: float
+    slots: list[int]
+
+    @property
+    def slots_flown(self) -> str:
+        low, high = min(self.slots), max(self.slots)
+        return f"{low}" if low == high else f"{low}-{high}"
+
+
+def run_time(path: Path, workers: int, rev: str | None = None) -> Run:
+    """The `uavsec run` command on a scenario file, interpreter start included."""
     with tempfile.TemporaryDirectory() as out:
         script = entry_script(rev, Path(out))
         t0 = time.perf_counter()
@@ -638,11 +651,11 @@ def run_time(path: Path, workers: int, rev: str | None = None) -> tuple[float, f
             capture_output=True,
         )
         wall = time.perf_counter() - t0
-        cases = sum(
-            pq.ParquetFile(f).read(columns=["wall_s"]).column(0)[0].as_py()
+        rows = [
+            pq.ParquetFile(f).read(columns=["wall_s", "n_slots"]).to_pylist()[0]
             for f in Path(out).glob("*/cases/*.parquet")
-        )
-        return wall, cases
+        ]
+        return Run(wall, sum(r["wall_s"] for r in rows), [r["n_slots"] for r in rows])
 
 
 def load_note() -> str:
@@ -808,46 +821,50 @@ def fixed_cost(out: list[str], before: Sequence[str], repeats: int = 3) -> None:
             *(f"{min(compile_cost(rev) for _ in range(repeats)):.2f}" for rev in revs),
         ]
     )
-    runs: dict[tuple, tuple[float, float]] = {}
+    runs: dict[tuple, Run] = {}
     with tempfile.TemporaryDirectory() as tmp:
         files = {EMPTY: Path(tmp) / "empty.toml", SHORT: Path(tmp) / "short.toml"}
         files[EMPTY].write_text(EMPTY_TOML)
         files[SHORT].write_text(SHORT_TOML)
         for label, path in files.items():
             for workers in (1, 2):
-                samples: dict[str | None, list[tuple[float, float]]] = {rev: [] for rev in revs}
+                samples: dict[str | None, list[Run]] = {rev: [] for rev in revs}
                 for _ in range(repeats):
                     for rev in revs:  # interleaved: every revision under the same load
                         samples[rev].append(run_time(path, workers, rev))
                 for rev in revs:
-                    runs[label, workers, rev] = min(samples[rev])
+                    runs[label, workers, rev] = min(samples[rev], key=lambda r: r.wall)
                 rows.append(
                     [
                         f"`uavsec run`, {label}, --workers {workers}",
-                        *(f"{runs[label, workers, rev][0]:.2f}" for rev in revs),
+                        *(f"{runs[label, workers, rev].wall:.2f}" for rev in revs),
                     ]
                 )
             rows.append(
                 [
                     f"speed-up 2 workers / 1, {label}",
-                    *(f"{runs[label, 1, rev][0] / runs[label, 2, rev][0]:.2f}x" for rev in revs),
+                    *(
+                        f"{runs[label, 1, rev].wall / runs[label, 2, rev].wall:.2f}x"
+                        for rev in revs
+                    ),
                 ]
             )
-        for rev in revs:  # the 2-worker run against the best it could do with its own cases
-            wall1, cases1 = runs[SHORT, 1, rev]
-            runs[SHORT, "ideal", rev] = (wall1 - cases1 / 2, 0.0)
         rows.append(
             [
                 f"{SHORT}: the cases' own wall times, summed (1 worker)",
-                *(f"{runs[SHORT, 1, rev][1]:.2f}" for rev in revs),
+                *(f"{runs[SHORT, 1, rev].case_wall:.2f}" for rev in revs),
             ]
         )
-        rows.append(
+        rows.append(  # the 2-worker run's best: the same run, its cases split evenly
             [
                 f"{SHORT}: 1 worker's wall less half its cases' (2 ideal workers)",
-                *(f"{runs[SHORT, 'ideal', rev][0]:.2f}" for rev in revs),
+                *(
+                    f"{runs[SHORT, 1, rev].wall - runs[SHORT, 1, rev].case_wall / 2:.2f}"
+                    for rev in revs
+                ),
             ]
         )
+    ceilings = sorted(parallel_ceiling() for _ in range(repeats))
     out.append(
         table(
             f"Fixed cost of a run [s] (fastest of {repeats}; fresh processes)",
@@ -860,6 +877,14 @@ def fixed_cost(out: list[str], before: Sequence[str], repeats: int = 3) -> None:
         "between the columns are the comparison; absolute times are this machine's. A run is "
         "the `uavsec` command as pip installs it for that revision (its workers import the "
         "command's script as their main module).\n"
+    )
+    out.append(
+        f"This machine's own ceiling: two single-threaded numpy QR loops at once finish "
+        f"{ceilings[len(ceilings) // 2]:.2f}x faster than one after the other (median of "
+        f"{repeats}; {ceilings[0]:.2f}x-{ceilings[-1]:.2f}x), the 2-worker speed-up of work "
+        "with no fixed cost at all. The machine's speed drifts from minute to minute (the "
+        "same run repeated differs by 10-20 %), so ratios within one column are the firmest "
+        "numbers here.\n"
     )
     out.append(FIXED_COST_NOTE)
 
@@ -899,6 +924,41 @@ t0 = time.perf_counter(); once(it, data, problems); t1 = time.perf_counter()
 once(it, data, problems); t2 = time.perf_counter()
 print((t1 - t0) - (t2 - t1))
 """
+
+
+CEILING = r"""
+import sys, time
+import numpy as np
+a = np.random.default_rng(0).random((200, 200))
+t0 = time.perf_counter()
+for _ in range(int(sys.argv[1])):
+    a = np.linalg.qr(a)[0]
+print(time.perf_counter() - t0)
+"""
+
+
+def parallel_ceiling(loops: int = 1500) -> float:
+    """This machine's own 2-process speed-up on numerical work, with no fixed cost at all.
+
+    Two runs of a numpy QR loop one after the other, against two at once
+    (each a fresh single-threaded process): the ceiling of a 2-worker
+    speed-up here, before any start-up, import or compilation.
+    """
+    env = {**_env(None), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+    def start() -> subprocess.Popen:
+        cmd = [sys.executable, "-c", CEILING, str(loops)]
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True)
+
+    t0 = time.perf_counter()
+    for _ in range(2):
+        start().communicate()
+    serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    both = [start(), start()]
+    for proc in both:
+        proc.communicate()
+    return serial / (time.perf_counter() - t0)
 
 
 def compile_cost(rev: str | None) -> float:
