@@ -181,8 +181,9 @@ def arrow_array(values: Sequence, typ: pa.DataType, column: str = "") -> pa.Arra
         data = np.array([0 if v is None else v for v in values], dtype=dtype)
         return pa.Array.from_buffers(typ, n, [validity, pa.py_buffer(data)], nulls)
     if typ == BOOL:
-        if any(not isinstance(v, (bool, np.bool_)) for v in values if v is not None):
-            raise ValueError(f"column {column!r} is bool but got {values!r}")
+        wrong = [v for v in values if v is not None and not isinstance(v, (bool, np.bool_))]
+        if wrong:
+            raise ValueError(f"column {column!r} is bool but got {wrong[0]!r}")
         return pa.Array.from_buffers(typ, n, [validity, _bits(values)], nulls)
     if typ == STR:
         encoded = [b"" if v is None else v.encode("utf-8") for v in values]

@@ -3,7 +3,7 @@
 The subproblems, and with them cvxpy (about a second to import), are imported
 when the first problem is built, not with this module: a case that starts at
 its goal imports none of them. A sweep with slots to solve has its workers'
-fork server import them up front (``uavsec_cli.runner.pool``).
+fork server import them up front (``uavsec_cli.cli.run.worker_preload``).
 """
 
 from __future__ import annotations
@@ -19,8 +19,6 @@ from ..scenario.schema import SOLVER_METHODS
 
 if TYPE_CHECKING:
     from ..subproblems.base import SolveStats, Subproblem
-
-SOLVER_MODULE = "uavsec_cli.subproblems"  # what building a problem imports (cvxpy)
 
 
 class Stage(Protocol):
