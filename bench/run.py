@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import platform
 import subprocess
 import sys
@@ -24,9 +25,10 @@ import tempfile
 import time
 import tomllib
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -222,11 +224,7 @@ def throughput(out: list[str], repeats: int = 2) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "sweep.toml"
             path.write_text(scenario_to_toml(sc))
-            samples: dict[int, list[Run]] = {1: [], 2: []}
-            for _ in range(repeats):
-                for workers in samples:
-                    samples[workers].append(run_time(path, workers))
-        best = {w: min(runs, key=lambda r: r.wall) for w, runs in samples.items()}
+            best = fastest_interleaved(functools.partial(run_time, path), (1, 2), repeats)
         for workers, run in best.items():
             rows.append(
                 [
@@ -658,6 +656,16 @@ def run_time(path: Path, workers: int, rev: str | None = None) -> Run:
         return Run(wall, sum(r["wall_s"] for r in rows), [r["n_slots"] for r in rows])
 
 
+def fastest_interleaved(measure: Callable[[Any], Run], keys: Sequence, repeats: int) -> dict:
+    """``measure(key)`` for every key, ``repeats`` rounds with the keys interleaved (so that
+    they share the machine's load of the moment); the fastest run of each key."""
+    samples: dict[Any, list[Run]] = {key: [] for key in keys}
+    for _ in range(repeats):
+        for key in keys:
+            samples[key].append(measure(key))
+    return {key: min(runs, key=lambda r: r.wall) for key, runs in samples.items()}
+
+
 def load_note() -> str:
     import os
 
@@ -828,12 +836,10 @@ def fixed_cost(out: list[str], before: Sequence[str], repeats: int = 3) -> None:
         files[SHORT].write_text(SHORT_TOML)
         for label, path in files.items():
             for workers in (1, 2):
-                samples: dict[str | None, list[Run]] = {rev: [] for rev in revs}
-                for _ in range(repeats):
-                    for rev in revs:  # interleaved: every revision under the same load
-                        samples[rev].append(run_time(path, workers, rev))
-                for rev in revs:
-                    runs[label, workers, rev] = min(samples[rev], key=lambda r: r.wall)
+                best = fastest_interleaved(
+                    functools.partial(run_time, path, workers), revs, repeats
+                )
+                runs.update({(label, workers, rev): best[rev] for rev in revs})
                 rows.append(
                     [
                         f"`uavsec run`, {label}, --workers {workers}",

@@ -133,6 +133,14 @@ def write(root: Path, rel: str, text: str) -> None:
     path.write_text(text)
 
 
+def package_with(tmp_path: Path, rel: str, text: str) -> Path:
+    """A synthetic uavsec_cli package under ``tmp_path`` with one module ``rel`` holding ``text``."""
+    root = tmp_path / "uavsec_cli"
+    write(root, "__init__.py", "")
+    write(root, rel, text)
+    return root
+
+
 @pytest.mark.parametrize(
     "rel, text",
     [
@@ -147,10 +155,7 @@ def write(root: Path, rel: str, text: str) -> None:
     ],
 )
 def test_the_checker_flags_an_upward_import(tmp_path, rel, text):
-    root = tmp_path / "uavsec_cli"
-    write(root, "__init__.py", "")
-    write(root, rel, text)
-    found = violations(root)
+    found = violations(package_with(tmp_path, rel, text))
     assert len(found) == 1 and rel in found[0], found
 
 
@@ -165,7 +170,4 @@ def test_the_checker_flags_an_upward_import(tmp_path, rel, text):
     ],
 )
 def test_the_checker_accepts_downward_and_same_layer_imports(tmp_path, rel, text):
-    root = tmp_path / "uavsec_cli"
-    write(root, "__init__.py", "")
-    write(root, rel, text)
-    assert violations(root) == []
+    assert violations(package_with(tmp_path, rel, text)) == []
