@@ -146,7 +146,9 @@ def test_the_clarabel_attempt_matches_cvxpys_own_solve(data, cls):
     status, value = sub.problem.status, sub.problem.value
     sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
     assert status == sub.problem.status == cp.OPTIMAL
-    assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-12, abs=1e-12)
+    # problem.value is the solver's objective (point 6), cvxpy's the objective re-evaluated at
+    # the solution: equal within the solver's tolerances (gap and feasibility 1e-7)
+    assert solve_time > 0 and value == pytest.approx(sub.problem.value, rel=1e-6, abs=1e-7)
     for v in sub.problem.variables():
         np.testing.assert_allclose(ours[v.id], v.value, rtol=1e-9, atol=1e-12, err_msg=v.name())
 
@@ -192,3 +194,45 @@ def test_the_parameter_to_data_step_gives_cvxpy_s_arrays_bit_for_bit(cls):
         for a, b in zip(mine, theirs):
             assert a.shape == b.shape
             assert a.tobytes() == b.tobytes()  # bit for bit, signed zeros and index types included
+
+
+def _chain_clarabel_input(problem):
+    """What cvxpy's own Clarabel interface hands the solver: (P, q, A, b) of the compiled problem."""
+    import scipy.sparse as sp
+
+    data, _, _ = problem.get_problem_data(cp.CLARABEL, solver_opts=base.ATTEMPTS[0][1])
+    q = np.asarray(data["c"])
+    P = data.get("P")
+    P = sp.triu(P if P is not None else sp.csc_array((q.size, q.size))).tocsc()
+    return P, q, data["A"], np.asarray(data["b"])
+
+
+@pytest.mark.parametrize("data, cls", list(every_subproblem()))
+def test_the_direct_clarabel_data_are_the_chain_s_bit_for_bit(data, cls):
+    """Point 6: the arrays made without cvxpy's chain are those its Clarabel interface makes,
+    on a first solve and on re-solves at moved iterates, and so is the solution."""
+    sub = _build(cls, data)
+    first = initial_iterate(data.start, data, SLOTS)
+    moved = dataclasses.replace(first, q=first.q + np.array([150.0, -40.0, 10.0]))
+    direct = fast_path.direct_solver(sub.problem)
+    assert direct.ok, "this subproblem takes cvxpy's chain on every solve"
+    for it in (first, moved, first):
+        sub._set(it, data)
+        P, q, A, b, _ = direct._data(sub.problem)
+        theirs = _chain_clarabel_input(sub.problem)
+        for mine, own in ((P, theirs[0]), (A, theirs[2])):
+            assert tuple(mine.shape) == own.shape
+            assert mine.has_canonical_format == own.has_canonical_format
+            assert np.array(mine.data).tobytes() == own.data.tobytes()  # signed zeros too
+            assert list(mine.indices) == own.indices.tolist()
+            assert list(mine.indptr) == own.indptr.tolist()
+        assert np.array(q).tobytes() == theirs[1].tobytes()
+        assert np.array(b).tobytes() == theirs[3].tobytes()
+        opts = base.ATTEMPTS[0][1]
+        t_direct = fast_path.solve_attempt(sub.problem, "CLARABEL", opts, False)
+        ours = {v.id: v.value for v in sub.problem.variables()}
+        status = sub.problem.status
+        fast_path.chain_attempt(sub.problem, opts, False)
+        assert t_direct > 0 and status == sub.problem.status == cp.OPTIMAL
+        for v in sub.problem.variables():
+            assert ours[v.id].tobytes() == np.asarray(v.value).tobytes(), v.name()
