@@ -41,6 +41,9 @@ from ..scenario.schema import (
 from .drops import eavesdropper_points, user_points
 
 
+ROWS_KEPT = 16  # positions whose channel rows CaseData keeps
+
+
 @dataclass(frozen=True)
 class CaseData:
     """Geometry, limits and weights of one case in SI units."""
@@ -72,6 +75,8 @@ class CaseData:
     # the fading model of ``channel.model`` (model/fading/), built from the [channel] keys of its
     # fields' names; what the subproblems plan on is ``channel.design`` (problem/planned.py)
     fading: FadingModel = field(default_factory=LineOfSight)
+    # channel rows already made at recent positions (:meth:`_rows_at`), not part of the case
+    _rows: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def trajectory_shape(self) -> dict[str, str]:
@@ -144,11 +149,34 @@ class CaseData:
     def hover_power_w(self) -> float:
         return hover_power(self.propulsion)
 
+    def _rows_at(self, kind: str, q: np.ndarray, make):
+        """``make(q)``, kept for the last few positions asked (read-only arrays).
+
+        Within an MPC step the positions stay fixed while P5 and P6 are set and
+        the exact model records each iterate: the same rows were made up to ten
+        times a step (2-3 % of a vector-method case's wall time). The rows are
+        made by the same code at the same q, so they are the same bits.
+        """
+        key = (kind, q.shape, q.tobytes())
+        hit = self._rows.get(key)
+        if hit is None:
+            if len(self._rows) >= ROWS_KEPT:
+                self._rows.clear()
+            hit = make(q)
+            for arr in hit if isinstance(hit, list) else [hit]:
+                arr.setflags(write=False)
+            self._rows[key] = hit
+        return list(hit) if isinstance(hit, list) else hit
+
     def user_rows(self, q) -> np.ndarray:
         """h_k^H at UAV position(s) q (..., 3) -> (..., K, N)."""
         q = np.asarray(q, dtype=float)
-        return channel_rows(
-            q[..., None, :], self.users, self.channel.alpha_user, self.channel_params
+        return self._rows_at(
+            "user",
+            q,
+            lambda q: channel_rows(
+                q[..., None, :], self.users, self.channel.alpha_user, self.channel_params
+            ),
         )
 
     def eve_row(self, q) -> np.ndarray:
@@ -157,6 +185,9 @@ class CaseData:
 
     def eve_rows(self, q) -> list[np.ndarray]:
         """g_p^H at q (..., 3) of every protected point p: a list of P arrays (..., N)."""
+        return self._rows_at("eve", np.asarray(q, dtype=float), self._eve_rows)
+
+    def _eve_rows(self, q: np.ndarray) -> list[np.ndarray]:
         if not self.eve_track.shape[0]:
             return [
                 channel_rows(q, p, self.channel.alpha_eve, self.channel_params)

@@ -309,8 +309,12 @@ def set_value(param: cp.Parameter, value) -> None:
     or a nonneg value below -GENERAL_PROJECTION_TOL raise ValueError as cvxpy
     does. Any other attribute is left to cvxpy's own setter.
     """
-    attrs = param.attributes
-    if param.sparse_idx is not None or any(attrs.get(a) for a in _CVXPY_CHECKS):
+    kind = _KIND.get(param.id)
+    if kind is None:  # a parameter's attributes are fixed when it is made: decided once
+        attrs = param.attributes
+        own = param.sparse_idx is not None or any(attrs.get(a) for a in _CVXPY_CHECKS)
+        kind = _KIND[param.id] = _OWN if own else (_NONNEG if attrs.get("nonneg") else _PLAIN)
+    if kind == _OWN:
         param.value = value
         return
     arr = np.asarray(value, dtype=float)  # a float array is kept, not copied, as cvxpy keeps it
@@ -318,9 +322,13 @@ def set_value(param: cp.Parameter, value) -> None:
         raise ValueError(f"Invalid dimensions {arr.shape} for Parameter value.")
     if np.isnan(arr).any():
         raise ValueError("Parameter value must be real (not NaN).")
-    if attrs.get("nonneg") and (arr < -_TOL).any():
+    if kind == _NONNEG and (arr < -_TOL).any():
         raise ValueError("Parameter value must be nonnegative.")
     param._value = arr
+
+
+_OWN, _PLAIN, _NONNEG = 0, 1, 2
+_KIND: dict[int, int] = {}  # cvxpy's parameter id (unique in a process) -> how set_value sets it
 
 
 # ----------------------------------------------------------------------------- 5. parameters -> data
