@@ -40,7 +40,6 @@ from ..scenario.schema import (
 )
 from .drops import eavesdropper_points, user_points
 
-
 ROWS_KEPT = 16  # positions whose channel rows CaseData keeps
 
 
