@@ -136,6 +136,17 @@ def fixed_cost(out: list[str], before: Sequence[str], repeats: int = 3) -> None:
         "same run repeated differs by 10-20 %), so ratios within one column are the firmest "
         "numbers here.\n"
     )
+    one, two = runs[SHORT, 1, None], runs[SHORT, 2, None]
+    ceiling = ceilings[len(ceilings) // 2]
+    best_two = one.wall - one.case_wall + one.case_wall / ceiling
+    out.append(
+        f"What that ceiling allows the {SHORT} (this checkout): the 1-worker run's part outside "
+        f"its cases ({one.wall - one.case_wall:.2f} s: start, imports, compilation, storing) "
+        f"unchanged and its cases ({one.case_wall:.2f} s) shared at {ceiling:.2f}x give "
+        f"{best_two:.2f} s on 2 workers, a speed-up of at most **{one.wall / best_two:.2f}x**; "
+        f"measured {one.wall / two.wall:.2f}x ({two.wall - best_two:+.2f} s against that "
+        "best). A speed-up of short sweeps measures this fixed part more than the workers.\n"
+    )
     out.append(FIXED_COST_NOTE)
 
 
