@@ -65,6 +65,12 @@ def exit_on_bad_input() -> Iterator[None]:
         fail_bad_input(str(err))
 
 
+def set_option(help: str) -> Any:
+    """The repeatable ``--set KEY=VALUE`` option of every command that reads a scenario file
+    (run, validate, landscape; applied by :mod:`.overrides`), with the command's own help."""
+    return typer.Option("--set", metavar="KEY=VALUE", show_default=False, help=help)
+
+
 def load_or_exit(path: Path) -> Scenario:
     """Load and validate a scenario; on any problem, exit 2 with one line."""
     with exit_on_bad_input():

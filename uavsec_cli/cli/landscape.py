@@ -24,7 +24,7 @@ from typing import Annotated
 
 import typer
 
-from .common import check_out_folder, exit_on_bad_input, fail_bad_input, print_lines
+from .common import check_out_folder, exit_on_bad_input, fail_bad_input, print_lines, set_option
 from .run import SolverMethod
 
 LANDSCAPE_DIR = "landscape"  # inside OUT/<scenario name>/
@@ -84,12 +84,7 @@ def landscape(
     ] = DEFAULT_METHOD,
     sets: Annotated[
         list[str] | None,
-        typer.Option(
-            "--set",
-            metavar="KEY=VALUE",
-            show_default=False,
-            help="Override one scenario key, as `uavsec run --set` does (repeatable).",
-        ),
+        set_option("Override one scenario key, as `uavsec run --set` does (repeatable)."),
     ] = None,
 ) -> None:
     """The best secrecy beams and AN reach at each UAV position: maps and the best altitude along a path."""

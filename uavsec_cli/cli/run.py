@@ -28,6 +28,7 @@ from .common import (
     log_traceback,
     print_lines,
     print_table,
+    set_option,
 )
 from .tables import stale_lines, status_counts, summary_table
 
@@ -220,14 +221,11 @@ def run(
     ] = None,
     sets: Annotated[
         list[str] | None,
-        typer.Option(
-            "--set",
-            metavar="KEY=VALUE",
-            show_default=False,
-            help="Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
+        set_option(
+            "Override one scenario key, e.g. --set mpc.horizon=3 or --set 'sweep.mpc.horizon=[1,3]' "
             "(repeatable; recorded in the stored scenario.toml; see `uavsec keys`). The results still "
             "go to OUT/<name>/, replacing cases the changed scenario no longer has: add "
-            "--set name=NEW to keep them apart.",
+            "--set name=NEW to keep them apart."
         ),
     ] = None,
     keep_stale: Annotated[

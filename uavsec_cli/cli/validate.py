@@ -11,7 +11,7 @@ from .. import formatting
 from ..scenario import Scenario, expand_cases, scenario_to_toml
 from ..scenario.regions import Disc, placement_of, point_count
 from ..scenario.schema import eavesdropper_regions
-from .common import exit_on_bad_input, print_lines, stdout_console
+from .common import exit_on_bad_input, print_lines, set_option, stdout_console
 from .tables import cases_table
 
 
@@ -30,12 +30,9 @@ def validate(
     ] = False,
     sets: Annotated[
         list[str] | None,
-        typer.Option(
-            "--set",
-            metavar="KEY=VALUE",
-            show_default=False,
-            help="Override one scenario key as `uavsec run --set` does, e.g. --set mpc.horizon=3 "
-            "or --set 'sweep.mpc.horizon=[1,3]' (repeatable): check the variation before running it.",
+        set_option(
+            "Override one scenario key as `uavsec run --set` does, e.g. --set mpc.horizon=3 "
+            "or --set 'sweep.mpc.horizon=[1,3]' (repeatable): check the variation before running it."
         ),
     ] = None,
 ) -> None:
