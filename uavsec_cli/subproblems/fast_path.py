@@ -220,10 +220,10 @@ INSTALLED = install()
 # ----------------------------------------------------------------------------- 3. solving
 
 
-def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict[int, Any]:
-    """{variable id: value} of the problem's own variables from the solver's x.
+def _variable_offsets(problem: cp.Problem, chain, inverse) -> list:
+    """(variable, offset, size, shape, lowered) of the problem's own variables in the solver's x.
 
-    What cvxpy's chain.invert does for the primal (ConeMatrixStuffing splits
+    What cvxpy's chain.invert needs for the primal (ConeMatrixStuffing splits
     x by offset, CvxAttr2Constr restores attribute-lowered variables such as
     nonneg or PSD ones), for the few variables of the problem only: no duals,
     and none of the many auxiliaries the cone reduction introduced.
@@ -236,13 +236,23 @@ def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict[i
             lowered = inv[0]  # id2new_var
     if stuffing is None:
         raise cp.error.SolverError("the solving chain has no cone matrix stuffing to invert")
-    values = {}
+    out = []
     for var in problem.variables():
         new = lowered.get(var.id, var) if lowered else var
         offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
-        value = np.reshape(x[offset : offset + int(np.prod(shape, dtype=int))], shape, order="F")
-        values[var.id] = value if new is var else recover_value_for_leaf(var, value)
-    return values
+        out.append((var, offset, int(np.prod(shape, dtype=int)), shape, new is not var))
+    return out
+
+
+def _primal_value(x: np.ndarray, var, offset: int, size: int, shape, lowered: bool):
+    """One variable's value from the solver's x (:func:`_variable_offsets`)."""
+    value = np.reshape(x[offset : offset + size], shape, order="F")
+    return recover_value_for_leaf(var, value) if lowered else value
+
+
+def _primal_values(problem: cp.Problem, chain, inverse, x: np.ndarray) -> dict[int, Any]:
+    """{variable id: value} of the problem's own variables from the solver's x."""
+    return {v[0].id: _primal_value(x, *v) for v in _variable_offsets(problem, chain, inverse)}
 
 
 def solve_attempt(problem: cp.Problem, solver: str, opts: dict, warm: bool) -> float:
@@ -507,7 +517,7 @@ class DirectClarabel:
         n = prog.x.size
         self.n = n
         self.empty_P = _Csc([], [], [0] * (n + 1), (n, n), True)
-        self.vars = self._offsets(problem, chain, inverse)
+        self.vars = _variable_offsets(problem, chain, inverse)
         self.settings: dict[tuple, Any] = {}
 
     def _structure(self, prog) -> bool:
@@ -563,24 +573,6 @@ class DirectClarabel:
         self.P_canonical = bool(upper.has_canonical_format)
         return True
 
-    @staticmethod
-    def _offsets(problem, chain, inverse) -> list:
-        """(variable, offset, size, shape, lowered) of the problem's own variables in x."""
-        stuffing = lowered = None
-        for reduction, inv in zip(chain.reductions, inverse):
-            if isinstance(reduction, ConeMatrixStuffing):
-                stuffing = inv
-            elif isinstance(reduction, CvxAttr2Constr) and inv:
-                lowered = inv[0]
-        if stuffing is None:
-            raise cp.error.SolverError("the solving chain has no cone matrix stuffing to invert")
-        out = []
-        for var in problem.variables():
-            new = lowered.get(var.id, var) if lowered else var
-            offset, shape = stuffing.var_offsets[new.id], stuffing.var_shapes[new.id]
-            out.append((var, offset, int(np.prod(shape, dtype=int)), shape, new is not var))
-        return out
-
     def _settings(self, opts: dict):
         key = tuple(sorted(opts.items()))
         settings = self.settings.get(key)
@@ -629,9 +621,8 @@ class DirectClarabel:
             raise cp.error.SolverError(f"Solver 'CLARABEL' failed: {result.status}")
         if status in cp.settings.SOLUTION_PRESENT:
             x = np.asarray(result.x)
-            for var, start, size, shape, lowered in self.vars:
-                value = np.reshape(x[start : start + size], shape, order="F")
-                var.save_value(recover_value_for_leaf(var, value) if lowered else value)
+            for v in self.vars:
+                v[0].save_value(_primal_value(x, *v))
             problem._value = float(result.obj_val) + offset
         elif status in cp.settings.INF_OR_UNB:
             for var, *_ in self.vars:
