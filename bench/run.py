@@ -13,7 +13,7 @@ step. Slot 0, where each shape is compiled, is excluded from the per-step
 statistics and reported separately.
 
 The sections live in bench/sections/ (and arrival.py, robust.py,
-robust_heldout.py beside this file); what they share in bench/common.py, the
+robust_heldout.py, fading_heldout.py beside this file); what they share in bench/common.py, the
 fresh-process measurements in bench/fresh.py and the programs those children
 run in bench/children/.
 """
@@ -106,6 +106,11 @@ def registry(args: argparse.Namespace) -> dict[str, Callable[[list[str]], None]]
 
         fading(out, args.quick)
 
+    def fading_heldout(out: list[str]) -> None:
+        from fading_heldout import fading_heldout  # bench/fading_heldout.py
+
+        fading_heldout(out, args.quick)
+
     return {
         "reference": reference,
         "scaling": scaling,
@@ -121,6 +126,7 @@ def registry(args: argparse.Namespace) -> dict[str, Callable[[list[str]], None]]
         "robust": robust,
         "robust_heldout": robust_heldout,
         "fading": fading,
+        "fading_heldout": fading_heldout,
     }
 
 

@@ -19,6 +19,7 @@ from uavsec_cli.model.fading import (
 )
 from uavsec_cli.model.fading.evaluate import draw_rates, probability_error
 from uavsec_cli.model.fading.los import LineOfSight
+from uavsec_cli.model.fading.outage import backoff_eve_theta, backoff_user_theta
 from uavsec_cli.model.fading.plos import ProbabilisticLoS, los_probability
 from uavsec_cli.model.fading.rician import Rician, elevation_k
 from uavsec_cli.model.rates import rates_vectors
@@ -262,6 +263,68 @@ def test_outage_design_rates_are_met_with_probability_one_minus_eps(name):
         R, C = draw_rates(hu, he, w, m, SIGMA2, SIGMA2)
         assert np.all(np.mean(R < R_d - 1e-9, axis=0) <= eps + sigma)
         assert np.all(np.mean(C > C_d.max(axis=0) + 1e-9, axis=0) <= eps + sigma)
+
+
+@pytest.mark.parametrize("name", list(OUTAGE_MODELS))
+def test_backed_off_user_bounds_are_the_iterates_quantile_not_a_bound(name):
+    """At the iterate, the back-off's design-side rate is about the BACKOFF_SHARE * eps quantile of
+    the rate: on independent draws the rate falls below it with probability <= eps (+3 sigma);
+    it lies between the restriction's rate and the mean design's."""
+    model = OUTAGE_MODELS[name]
+    ur, ug, er, eg = scene(OUTAGE_Q.get(name, (100.0, 50.0, 600.0)))
+    eps, d = 0.1, 20_000
+    rng = np.random.default_rng(41)
+    sigma = 3.0 * np.sqrt(eps * (1 - eps) / d)
+    moved = 0.0
+    for trial in range(3):
+        w, m = beams(ur, rng, power=0.5, spread=0.2 * trial)
+        W, M = np.einsum("ka,kb->kab", w, np.conj(w)), np.outer(m, np.conj(m))
+        theta = backoff_user_theta(model, ur, ug, eps, W, M, SIGMA2)
+        assert np.all((theta >= 0.0) & (theta <= 1.0))
+        moved = max(moved, float(theta.max()))
+        kw = dict(at=(W, M))
+        backed = design_grams(model, "outage", ur, ug, er, eg, eps, 2, user_theta=theta, **kw)
+        strict = design_grams(model, "outage", ur, ug, er, eg, eps, 2, **kw)
+        mean = design_grams(model, "mean", ur, ug, er, eg, eps, 2)
+        R_b, _ = design_rates(backed, w, m, SIGMA2, SIGMA2)
+        R_s, _ = design_rates(strict, w, m, SIGMA2, SIGMA2)
+        R_m, _ = design_rates(mean, w, m, SIGMA2, SIGMA2)
+        # a ratio of two functions linear in theta: between the restriction's and the mean's
+        assert np.all(np.minimum(R_s, R_m) - 1e-9 <= R_b)
+        assert np.all(R_b <= np.maximum(R_s, R_m) + 1e-9)
+        hu, he = draw_slot(model, ur, ug, er, eg, rng, d)
+        R, _ = draw_rates(hu, he, w, m, SIGMA2, SIGMA2)
+        assert np.all(np.mean(R < R_b - 1e-9, axis=0) <= eps + sigma)
+    assert moved > 0.0  # the restriction is conservative: the back-off moves off it
+    # a user without a beam keeps the restriction
+    W0 = W.copy()
+    W0[1] = 0.0
+    assert backoff_user_theta(model, ur, ug, eps, W0, M, SIGMA2)[1] == 0.0
+
+
+def test_backed_off_eavesdropper_bounds_hold_at_the_iterate():
+    """The eavesdropper's back-off (not used by the design, which keeps the restriction there):
+    at the iterate its design-side rate is exceeded with probability <= eps / E (+3 sigma) on
+    independent draws, and it is at most the restriction's."""
+    model = OUTAGE_MODELS["rician_low_k"]
+    ur, ug, er, eg = scene()
+    eps, d, E = 0.1, 20_000, 2
+    rng = np.random.default_rng(43)
+    sigma = 3.0 * np.sqrt(eps * (1 - eps) / d)
+    w, m = beams(ur, rng, power=0.5, spread=0.3)
+    W, M = np.einsum("ka,kb->kab", w, np.conj(w)), np.outer(m, np.conj(m))
+    theta = backoff_eve_theta(model, er, eg, eps, E, W, M, SIGMA2)
+    assert np.all((theta >= 0.0) & (theta <= 1.0)) and theta.max() > 0.0
+    kw = dict(at=(W, M))
+    backed = design_grams(model, "outage", ur, ug, er, eg, eps, E, eve_theta=theta, **kw)
+    strict = design_grams(model, "outage", ur, ug, er, eg, eps, E, **kw)
+    _, C_b = design_rates(backed, w, m, SIGMA2, SIGMA2)
+    _, C_s = design_rates(strict, w, m, SIGMA2, SIGMA2)
+    assert np.all(C_b <= C_s + 1e-9)
+    _, he = draw_slot(model, ur, ug, er, eg, rng, d)
+    for p in range(er.shape[0]):  # each point as if it were the eavesdropper
+        amp = np.abs(he[:, p] @ w.T) ** 2 / (np.abs(he[:, p] @ m)[:, None] ** 2 + SIGMA2)
+        assert np.all(np.mean(np.log2(1.0 + amp) > C_b[p] + 1e-9, axis=0) <= eps / E + sigma)
 
 
 def test_outage_grams_tend_to_los_as_k_grows_and_the_design_choices_differ():

@@ -9,7 +9,7 @@ Each section is a function ``section(out, ...)`` that appends its markdown
 - memory.py: ``bcd`` (BCD against bcd.slots) and ``memory`` (peak memory per method);
 - fixedcost.py: ``fixedcost`` (imports, compilation, whole runs; ``--before`` revisions).
 
-bench/arrival.py, bench/robust.py and bench/robust_heldout.py are sections
-in files of their own beside run.py (arrival and robust_heldout also run alone,
+bench/arrival.py, bench/robust.py, bench/robust_heldout.py and bench/fading_heldout.py are
+sections in files of their own beside run.py (all but robust also run alone,
 with bench/ as their directory, so ``from common import ...`` works there too).
 """

@@ -20,7 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.fading import design_grams, node_geometry
+from ..model.fading.outage import backoff_eve_theta, backoff_user_theta
 from .case_data import CaseData
+
+# Which of the outage design's bounds are backed off at the iterate (docs/model.md, "Outage design"):
+# the users' (their rate outage); the eavesdroppers' keep the restriction, a guarantee.
+BACKOFF_USERS = True
+BACKOFF_EVES = False
 
 
 @dataclass(frozen=True)
@@ -51,28 +57,45 @@ def planned(data: CaseData, q, W, M, steering: bool = False) -> Planned:
     use them; with ``steering`` the Grams of the steering rows (path gain 1), as P4 uses them.
     """
     q = np.asarray(q, dtype=float)
+    # the back-off needs the true SNRs, steering rows or not
+    actual, actual_e = data.user_rows(q), np.stack(data.eve_rows(q), axis=-2)
     if steering:
         urows, erows = data.user_steering(q), np.stack(data.eve_steerings(q), axis=-2)
         su = se = 1.0
     else:
-        urows, erows = data.user_rows(q), np.stack(data.eve_rows(q), axis=-2)
+        urows, erows = actual, actual_e
         su, se = data.sigma2, data.sigma_e2
     points = data.eve_points_at(q)  # (S, P, 3)
     ug = node_geometry(q[:, None, :], data.users[None])
     eg = node_geometry(q[:, None, :], points)
     parts = []
     for j in range(q.shape[0]):
+        geom_u = type(ug)(ug.elevation_rad[j], ug.distance_m[j])
+        geom_e = type(eg)(eg.elevation_rad[j], eg.distance_m[j])
+        user_theta = eve_theta = None
+        if data.channel.design == "outage":  # the back-off at the iterate
+            eps = data.channel.outage_eps
+            if BACKOFF_USERS:
+                user_theta = backoff_user_theta(
+                    data.fading, actual[j], geom_u, eps, W[j], M[j], data.sigma2
+                )
+            if BACKOFF_EVES:
+                eve_theta = backoff_eve_theta(
+                    data.fading, actual_e[j], geom_e, eps, data.E, W[j], M[j], data.sigma_e2
+                )
         parts.append(
             design_grams(
                 data.fading,
                 data.channel.design,
                 urows[j],
-                type(ug)(ug.elevation_rad[j], ug.distance_m[j]),
+                geom_u,
                 erows[j],
-                type(eg)(eg.elevation_rad[j], eg.distance_m[j]),
+                geom_e,
                 data.channel.outage_eps,
                 data.E,
                 at=(W[j], M[j]),
+                user_theta=user_theta,
+                eve_theta=eve_theta,
             )
         )
     es = np.stack([g.eve_signal for g in parts]) / se  # (S, P, N, N)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import FadingModel, Geometry, check_probability, los_gram
+from .rician import DEGENERATE_TRACE
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,8 @@ def design_grams(
     eps: float,
     n_eves: int,
     at=None,
+    user_theta=None,
+    eve_theta=None,
 ) -> DesignGrams:
     """The design-side matrices of ``design`` ("los" | "mean" | "outage") for the LoS rows.
 
@@ -68,6 +71,11 @@ def design_grams(
     M (N, N)), the lifted iterate, or None: where the outage bounds are made tight (a user's
     signal bound at W_k, its interference bound at sum_{r!=k} W_r + M, an eavesdropper's beam
     bound at sum_k W_k, its AN bound at M); the bounds hold for any ``at``.
+
+    ``user_theta`` (K,) or None: each user's weight theta of the back-off at the iterate
+    (:func:`backoff_user_theta`): its two Grams become (1 - theta) G + theta E[h h^H], G the
+    restriction's; ``eve_theta`` (P,) the same for each protected point (:func:`backoff_eve_theta`).
+    None (and theta = 0) is the restriction.
     """
     user_rows, eve_rows = np.asarray(user_rows), np.asarray(eve_rows)
     if design == "los":
@@ -92,8 +100,130 @@ def design_grams(
         ee = eve_bound_eps(eps, n_eves)
         _, e_up = model.outage_grams(eve_rows, eve_geom, "eve", ee, 1, at_beam)
         e_low, _ = model.outage_grams(eve_rows, eve_geom, "eve", ee, 1, at_an)
+        if user_theta is not None:  # the back-off at the iterate: towards the mean Gram
+            mean = model.mean_gram(user_rows, user_geom, "user")
+            u_low, u_up = blend(u_low, mean, user_theta), blend(u_up, mean, user_theta)
+        if eve_theta is not None:
+            mean = model.mean_gram(eve_rows, eve_geom, "eve")
+            e_low, e_up = blend(e_low, mean, eve_theta), blend(e_up, mean, eve_theta)
         return DesignGrams(u_low, u_up, e_up, e_low)
     raise ValueError(f"unknown channel design {design!r}; known: los, mean, outage")
+
+
+# The back-off at the iterate (docs/model.md, "Outage design"): a node's Grams move from the
+# restriction's towards the mean Gram E[h h^H], by the largest weight theta in [0, 1] whose
+# design-side SINR at the iterate is still on the safe side of the BACKOFF_SHARE * eps quantile of
+# the SINR on BACKOFF_DRAWS draws of the fading model (common random numbers: a fixed seed of its
+# own, so the same iterate gives the same Grams).
+BACKOFF_SHARE = 0.7
+BACKOFF_DRAWS = 1000
+BACKOFF_SEED = 20_271  # no case, test or bench draws from it
+BISECTIONS = 40
+
+
+def blend(G, mean, theta) -> np.ndarray:
+    """(1 - theta) G + theta mean per node, for Grams (nodes, N, N) and weights theta (nodes,)."""
+    t = np.asarray(theta, dtype=float)[..., None, None]
+    return (1.0 - t) * G + t * mean
+
+
+def _largest_theta(ok) -> np.ndarray:
+    """The largest theta in [0, 1] per node with ok(theta) (bisection; ok is taken as monotone,
+    true at 0 where the restriction is safe): 1 where ok(1), 0 where not ok(0)."""
+    one = ok(1.0)
+    lo, hi = np.zeros(one.shape), np.ones(one.shape)
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        good = ok(mid)
+        lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
+    return np.where(one, 1.0, np.where(ok(0.0), lo, 0.0))
+
+
+def _traces(G, X) -> np.ndarray:
+    """Tr(G_i X_i) (nodes,) for Grams G and matrices X (nodes, N, N), real."""
+    return np.real(np.einsum("...ab,...ba->...", G, X))
+
+
+def backoff_user_theta(
+    model: FadingModel, user_rows, user_geom: Geometry, eps: float, W, M, sigma2: float
+) -> np.ndarray:
+    """Per user (K,): the weight theta of its back-off at the iterate.
+
+    ``user_rows`` are the users' LoS rows (K, N) with their path gain (not the steering rows),
+    ``W`` (K, N, N) and ``M`` (N, N) the lifted iterate, ``sigma2`` the users' noise power. The
+    SINR s_k = h_k^H W_k h_k / (h_k^H Q_k h_k + sigma^2), Q_k = sum_{r != k} W_r + M, is drawn
+    BACKOFF_DRAWS times and its BACKOFF_SHARE * eps quantile is the target; theta_k is the
+    largest in [0, 1] whose design-side SINR Tr(L_k W_k)^+ / (Tr(U_k Q_k) + sigma^2) with
+    L_k, U_k = (1 - theta) G + theta E[h_k h_k^H] (G the restriction's, at the iterate) is at
+    most the target; 0 (the restriction) where W_k is (near) zero. The design's rate at the
+    iterate is then the target quantile of the rate (to the Monte Carlo error), not a bound.
+    """
+    rows = np.asarray(user_rows)
+    W, M = np.asarray(W), np.asarray(M)
+    k, n = rows.shape[-2], rows.shape[-1]
+    Q = W.sum(axis=0)[None] - W + M[None]
+    eu = user_bound_eps(eps)
+    low = model.outage_grams(rows, user_geom, "user", eu, 1, W)[0]
+    up = model.outage_grams(rows, user_geom, "user", eu, min(n, k), Q)[1]
+    mean = model.mean_gram(rows, user_geom, "user")
+    a0, am = _traces(low, W), _traces(mean, W)
+    c0, cm = _traces(up, Q), _traces(mean, Q)
+    rng = np.random.default_rng(BACKOFF_SEED)
+    h = model.draw(rows, user_geom, "user", rng, BACKOFF_DRAWS)  # (D, K, N), rows h^H
+    sig = np.real(np.einsum("dka,kab,dkb->dk", h, W, np.conj(h)))
+    inter = np.real(np.einsum("dka,kab,dkb->dk", h, Q, np.conj(h)))
+    target = np.quantile(sig / (inter + sigma2), BACKOFF_SHARE * eps, axis=0)  # (K,)
+
+    def ok(t):
+        signal = np.maximum(a0 + t * (am - a0), 0.0)
+        return signal <= target * (np.maximum(c0 + t * (cm - c0), 0.0) + sigma2)
+
+    live = np.real(np.trace(W, axis1=-2, axis2=-1)) > DEGENERATE_TRACE
+    return np.where(live & (target > 0.0), _largest_theta(ok), 0.0)
+
+
+def backoff_eve_theta(
+    model: FadingModel,
+    eve_rows,
+    eve_geom: Geometry,
+    eps: float,
+    n_eves: int,
+    W,
+    M,
+    sigma_e2: float,
+) -> np.ndarray:
+    """Per protected point (P,): the weight theta of its back-off at the iterate, as
+    :func:`backoff_user_theta` for the users.
+
+    The target of point p and stream k is the 1 - BACKOFF_SHARE * eps / E quantile of the
+    eavesdropper's SINR g^H W_k g / (g^H M g + sigma_e^2) on BACKOFF_DRAWS draws (each point as
+    if it were the eavesdropper); theta_p is the largest in [0, 1] whose design-side SINR
+    Tr(U_p W_k) / (Tr(L_p M)^+ + sigma_e^2) is at least the target for every stream k.
+    """
+    rows = np.asarray(eve_rows)
+    W, M = np.asarray(W), np.asarray(M)
+    p, n = rows.shape[-2], rows.shape[-1]
+    ee = eve_bound_eps(eps, n_eves)
+    up = model.outage_grams(rows, eve_geom, "eve", ee, 1, np.broadcast_to(W.sum(0), (p, n, n)))[1]
+    low = model.outage_grams(rows, eve_geom, "eve", ee, 1, np.broadcast_to(M, (p, n, n)))[0]
+    mean = model.mean_gram(rows, eve_geom, "eve")
+    b0 = np.real(np.einsum("pab,kba->pk", up, W))
+    bm = np.real(np.einsum("pab,kba->pk", mean, W))
+    f0, fm = _traces(low, M[None]), _traces(mean, M[None])
+    rng = np.random.default_rng(BACKOFF_SEED + 1)
+    g = model.draw(rows, eve_geom, "eve", rng, BACKOFF_DRAWS)  # (D, P, N)
+    beam = np.real(np.einsum("dpa,kab,dpb->dpk", g, W, np.conj(g)))
+    an = np.real(np.einsum("dpa,ab,dpb->dp", g, M, np.conj(g)))
+    level = 1.0 - BACKOFF_SHARE * eps / max(int(n_eves), 1)
+    target = np.quantile(beam / (an[..., None] + sigma_e2), level, axis=0)  # (P, K)
+
+    def ok(t):
+        t = np.broadcast_to(np.asarray(t, dtype=float), (p,))
+        an_t = np.maximum(f0 + t * (fm - f0), 0.0)
+        beam_t = b0 + t[:, None] * (bm - b0)
+        return np.all(beam_t >= target * (an_t[:, None] + sigma_e2), axis=1)
+
+    return _largest_theta(ok)
 
 
 def _quad(G, x) -> np.ndarray:
