@@ -6,7 +6,10 @@ steering frozen at the iterate, through the normalised form Tr(G_hat X), G = bet
 "los" stays bit for bit what it was. "mean" and "outage" give each node two matrices
 (:class:`~uavsec_cli.model.fading.outage.DesignGrams`): a user's signal Gram L_k and the Gram U_k of
 what interferes at it, an eavesdropper point's beam Gram U_p and AN Gram L_p. "outage" makes them
-tight at the iterate (W^n, M^n); the bounds hold for any iterate.
+tight at the iterate (W^n, M^n), and backs the users' off there towards E[h h^H] (their rates at
+the iterate are the 0.7 eps quantile of the Monte Carlo rate, found on the rows with their path
+gain, so P4's steering Grams get the same weights); the eavesdroppers' bounds hold for any
+iterate.
 
 Every Gram of the three models is lambda r r^H + c I for the node's LoS row r (:func:`gram_parts`
 recovers lambda and c): the vector forms, which act through rows, use lambda r and fold the

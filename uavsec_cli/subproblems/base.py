@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
+from ..problem.planned import splits_signal
 from .fast_path import set_value, solve_attempt
 
 LN2 = float(np.log(2.0))
@@ -205,8 +206,16 @@ def elastic_rate_terms(Rv, Cv, sr, sc, p: dict):
     return cons, p["secrecy_weight"] * cp.sum(Cv - Rv) + p["slack_price"] * cp.sum(sr + sc)
 
 
+# The outage design plans on R_min (1 + this) and R_max (1 - this): where its Grams are the LoS
+# rows themselves (a plos node whose NLoS probability is within its share of eps) the achieved
+# rate has a point mass at the design's, and a solution on the constraint, to the solver's
+# tolerance, would count as an outage on every LoS draw (docs/model.md, "Outage design").
+OUTAGE_RATE_MARGIN = 1e-3
+
+
 def set_elastic_rate_parameters(p: dict, data, slack_scale: float = 1.0) -> None:
-    """Values of :func:`elastic_rate_parameters` from the case; the slack price times ``slack_scale``.
+    """Values of :func:`elastic_rate_parameters` from the case; the slack price times ``slack_scale``;
+    under the outage design R_min and R_max with the margin OUTAGE_RATE_MARGIN.
 
     P4 passes ``mpc.p4_slack_scale``: with the beams frozen it would otherwise
     price crossing a binding rate constraint (which the next P5.2 removes by
@@ -215,8 +224,9 @@ def set_elastic_rate_parameters(p: dict, data, slack_scale: float = 1.0) -> None
     """
     set_value(p["secrecy_weight"], data.weights.secrecy)
     set_value(p["slack_price"], data.mpc.slack_penalty * slack_scale)
-    set_value(p["min_user_rate"], data.limits.r_min_bps_hz)
-    set_value(p["max_eve_rate"], data.limits.r_max_bps_hz)
+    margin = OUTAGE_RATE_MARGIN if splits_signal(data) else 0.0
+    set_value(p["min_user_rate"], data.limits.r_min_bps_hz * (1.0 + margin))
+    set_value(p["max_eve_rate"], data.limits.r_max_bps_hz * (1.0 - margin))
 
 
 class Subproblem:

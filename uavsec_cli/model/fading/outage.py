@@ -13,6 +13,13 @@ linear in X like today's H = h h^H, so every subproblem keeps its form:
   |g_e^H w_k|^2 > Tr(U_e W_k) or |g_e^H m|^2 < Tr(L_e M), each with probability <= eps/(2E)
   over the E eavesdroppers: P[max_e C_e,k > R_max] <= eps by the union bound.
 
+That is the restriction. The design then backs the users' part of it off at the iterate
+(:func:`backoff_user_theta`, called by problem/planned.py): L_k, U_k = (1 - theta_k) G +
+theta_k E[h_k h_k^H], with theta_k the largest in [0, 1] whose design-side SINR at the iterate
+is at most the BACKOFF_SHARE * eps quantile of the SINR on Monte Carlo draws: the users' rates
+are then that quantile at the iterate, not a bound elsewhere. The eavesdroppers keep the
+restriction (:func:`backoff_eve_theta` is their back-off, not used by the design).
+
 The "los" design gives L = U = h_los h_los^H (the paper); "mean" gives L = U = E[h h^H].
 The matrices per model are each model's ``outage_grams`` (Rician: a noncentral chi-square
 tail bound; plos: the NLoS probability and a Rayleigh quantile).
@@ -118,7 +125,7 @@ def design_grams(
 BACKOFF_SHARE = 0.7
 BACKOFF_DRAWS = 1000
 BACKOFF_SEED = 20_271  # no case, test or bench draws from it
-BISECTIONS = 40
+BISECTIONS = 24
 
 
 def blend(G, mean, theta) -> np.ndarray:
@@ -139,6 +146,18 @@ def _largest_theta(ok) -> np.ndarray:
     return np.where(one, 1.0, np.where(ok(0.0), lo, 0.0))
 
 
+def _lower_quantile(x, level: float) -> np.ndarray:
+    """The ``level`` quantile of each row of x (nodes, D): its floor(level (D - 1))-th smallest
+    value (numpy's "lower" quantile), by a partial sort."""
+    i = int(np.floor(level * (x.shape[-1] - 1)))
+    return np.partition(x, i, axis=-1)[..., i]
+
+
+def _forms(h, X) -> np.ndarray:
+    """r X_i r^H for every row r of h[i] (nodes, D, N) and X (nodes, N, N): (nodes, D), real."""
+    return np.real(np.sum(np.matmul(h, X) * np.conj(h), axis=-1))
+
+
 def _traces(G, X) -> np.ndarray:
     """Tr(G_i X_i) (nodes,) for Grams G and matrices X (nodes, N, N), real."""
     return np.real(np.einsum("...ab,...ba->...", G, X))
@@ -155,7 +174,8 @@ def backoff_user_theta(
     BACKOFF_DRAWS times and its BACKOFF_SHARE * eps quantile is the target; theta_k is the
     largest in [0, 1] whose design-side SINR Tr(L_k W_k)^+ / (Tr(U_k Q_k) + sigma^2) with
     L_k, U_k = (1 - theta) G + theta E[h_k h_k^H] (G the restriction's, at the iterate) is at
-    most the target; 0 (the restriction) where W_k is (near) zero. The design's rate at the
+    most the target (in closed form: both traces are linear in theta); 0 (the restriction) where
+    W_k is (near) zero or the restriction itself is above the target. The design's rate at the
     iterate is then the target quantile of the rate (to the Monte Carlo error), not a bound.
     """
     rows = np.asarray(user_rows)
@@ -169,17 +189,19 @@ def backoff_user_theta(
     a0, am = _traces(low, W), _traces(mean, W)
     c0, cm = _traces(up, Q), _traces(mean, Q)
     rng = np.random.default_rng(BACKOFF_SEED)
-    h = model.draw(rows, user_geom, "user", rng, BACKOFF_DRAWS)  # (D, K, N), rows h^H
-    sig = np.real(np.einsum("dka,kab,dkb->dk", h, W, np.conj(h)))
-    inter = np.real(np.einsum("dka,kab,dkb->dk", h, Q, np.conj(h)))
-    target = np.quantile(sig / (inter + sigma2), BACKOFF_SHARE * eps, axis=0)  # (K,)
+    h = model.draw(rows, user_geom, "user", rng, BACKOFF_DRAWS).transpose(1, 0, 2)  # (K, D, N)
+    sig = _forms(h, W)  # (K, D): h_k^H W_k h_k per draw (rows h^H)
+    inter = _forms(h, Q)
+    target = _lower_quantile(sig / (inter + sigma2), BACKOFF_SHARE * eps)  # (K,)
 
-    def ok(t):
-        signal = np.maximum(a0 + t * (am - a0), 0.0)
-        return signal <= target * (np.maximum(c0 + t * (cm - c0), 0.0) + sigma2)
-
+    # Both Grams' traces are linear in theta and the interference trace is >= 0 (a PSD Q on
+    # blends of PSD upper Grams), so design(theta) <= target is
+    # theta (da - target dc) <= target (c0 + sigma^2) - a0: the largest theta in closed form.
+    slack = target * (c0 + sigma2) - a0  # >= 0 where the restriction is on the safe side
+    slope = (am - a0) - target * (cm - c0)
+    theta = np.where(slope > 0.0, np.clip(slack / np.where(slope > 0.0, slope, 1.0), 0.0, 1.0), 1.0)
     live = np.real(np.trace(W, axis1=-2, axis2=-1)) > DEGENERATE_TRACE
-    return np.where(live & (target > 0.0), _largest_theta(ok), 0.0)
+    return np.where(live & (target > 0.0) & (slack >= 0.0), theta, 0.0)
 
 
 def backoff_eve_theta(
