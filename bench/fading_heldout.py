@@ -29,7 +29,9 @@ of the channel (a stream of its own):
 - otherwise "design": attainable, the design did not attain it.
 
 Plain python: ``python bench/fading_heldout.py [--quick]`` prints the table (bench/run.py runs it
-as the section "fading_heldout"). ``--quick`` flies three channels with both methods.
+as the section "fading_heldout"). ``--quick`` flies three channels with both methods;
+``--only`` and ``--methods`` choose flights. tests/test_fading_heldout.py checks the draws, the
+diagnosis and one flight in CI.
 """
 
 from __future__ import annotations
