@@ -6,7 +6,10 @@ steering frozen at the iterate, through the normalised form Tr(G_hat X), G = bet
 "los" stays bit for bit what it was. "mean" and "outage" give each node two matrices
 (:class:`~uavsec_cli.model.fading.outage.DesignGrams`): a user's signal Gram L_k and the Gram U_k of
 what interferes at it, an eavesdropper point's beam Gram U_p and AN Gram L_p. "outage" makes them
-tight at the iterate (W^n, M^n); the bounds hold for any iterate.
+tight at the iterate (W^n, M^n), and backs the users' off there towards E[h h^H] (their rates at
+the iterate are the 0.7 eps quantile of the Monte Carlo rate, found on the rows with their path
+gain, so P4's steering Grams get the same weights); the eavesdroppers' bounds hold for any
+iterate.
 
 Every Gram of the three models is lambda r r^H + c I for the node's LoS row r (:func:`gram_parts`
 recovers lambda and c): the vector forms, which act through rows, use lambda r and fold the
@@ -20,7 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.fading import design_grams, node_geometry
+from ..model.fading.outage import backoff_eve_theta, backoff_user_theta
 from .case_data import CaseData
+
+# Which of the outage design's bounds are backed off at the iterate (docs/model.md, "Outage design"):
+# the users' (their rate outage); the eavesdroppers' keep the restriction, a guarantee.
+BACKOFF_USERS = True
+BACKOFF_EVES = False
 
 
 @dataclass(frozen=True)
@@ -51,28 +60,45 @@ def planned(data: CaseData, q, W, M, steering: bool = False) -> Planned:
     use them; with ``steering`` the Grams of the steering rows (path gain 1), as P4 uses them.
     """
     q = np.asarray(q, dtype=float)
+    # the back-off needs the true SNRs, steering rows or not
+    actual, actual_e = data.user_rows(q), np.stack(data.eve_rows(q), axis=-2)
     if steering:
         urows, erows = data.user_steering(q), np.stack(data.eve_steerings(q), axis=-2)
         su = se = 1.0
     else:
-        urows, erows = data.user_rows(q), np.stack(data.eve_rows(q), axis=-2)
+        urows, erows = actual, actual_e
         su, se = data.sigma2, data.sigma_e2
     points = data.eve_points_at(q)  # (S, P, 3)
     ug = node_geometry(q[:, None, :], data.users[None])
     eg = node_geometry(q[:, None, :], points)
     parts = []
     for j in range(q.shape[0]):
+        geom_u = type(ug)(ug.elevation_rad[j], ug.distance_m[j])
+        geom_e = type(eg)(eg.elevation_rad[j], eg.distance_m[j])
+        user_theta = eve_theta = None
+        if data.channel.design == "outage":  # the back-off at the iterate
+            eps = data.channel.outage_eps
+            if BACKOFF_USERS:
+                user_theta = backoff_user_theta(
+                    data.fading, actual[j], geom_u, eps, W[j], M[j], data.sigma2
+                )
+            if BACKOFF_EVES:
+                eve_theta = backoff_eve_theta(
+                    data.fading, actual_e[j], geom_e, eps, data.E, W[j], M[j], data.sigma_e2
+                )
         parts.append(
             design_grams(
                 data.fading,
                 data.channel.design,
                 urows[j],
-                type(ug)(ug.elevation_rad[j], ug.distance_m[j]),
+                geom_u,
                 erows[j],
-                type(eg)(eg.elevation_rad[j], eg.distance_m[j]),
+                geom_e,
                 data.channel.outage_eps,
                 data.E,
                 at=(W[j], M[j]),
+                user_theta=user_theta,
+                eve_theta=eve_theta,
             )
         )
     es = np.stack([g.eve_signal for g in parts]) / se  # (S, P, N, N)
