@@ -67,3 +67,30 @@ def test_one_held_out_flight_arrives_within_its_outage():
     assert row["alone"] + row["with_eve"] + row["design"] == round(
         (1.0 - row["rate_ok"]) * row["user_slots"]
     )
+
+
+def test_outage_backoff_all_backs_the_eavesdroppers_off_too():
+    """channel.outage_backoff: "users" (default) keeps the eavesdroppers' restriction, "all"
+    backs their beam Grams off too (a smaller design-side eavesdropper rate at the iterate)."""
+    import dataclasses
+
+    from uavsec_cli.control.initial import initial_iterate
+    from uavsec_cli.problem.planned import planned
+
+    label, table = heldout.flights(False)[3]
+    case = expand_cases(parse_scenario(table, source=table["name"]))[0]
+    users = case_data(case.scenario, case.seed)
+    every = case_data(
+        dataclasses.replace(
+            case.scenario,
+            channel=dataclasses.replace(case.scenario.channel, outage_backoff="all"),
+        ),
+        case.seed,
+    )
+    it = initial_iterate(users.start, users, 3)
+    q, W, M = it.q[:3], it.W, it.M
+    a, b = planned(users, q, W, M), planned(every, q, W, M)
+    np.testing.assert_array_equal(a.user_signal, b.user_signal)  # the users' back-off either way
+    beam_a = np.real(np.einsum("jab,jkba->jk", a.eve_signal[0], W))
+    beam_b = np.real(np.einsum("jab,jkba->jk", b.eve_signal[0], W))
+    assert np.all(beam_b <= beam_a + 1e-12) and np.any(beam_b < beam_a - 1e-9)

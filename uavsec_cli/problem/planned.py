@@ -26,11 +26,6 @@ from ..model.fading import design_grams, node_geometry
 from ..model.fading.outage import backoff_eve_theta, backoff_user_theta
 from .case_data import CaseData
 
-# Which of the outage design's bounds are backed off at the iterate (docs/model.md, "Outage design"):
-# the users' (their rate outage); the eavesdroppers' keep the restriction, a guarantee.
-BACKOFF_USERS = True
-BACKOFF_EVES = False
-
 
 @dataclass(frozen=True)
 class Planned:
@@ -78,11 +73,12 @@ def planned(data: CaseData, q, W, M, steering: bool = False) -> Planned:
         user_theta = eve_theta = None
         if data.channel.design == "outage":  # the back-off at the iterate
             eps = data.channel.outage_eps
-            if BACKOFF_USERS:
-                user_theta = backoff_user_theta(
-                    data.fading, actual[j], geom_u, eps, W[j], M[j], data.sigma2
-                )
-            if BACKOFF_EVES:
+            # the users' always; the eavesdroppers' with channel.outage_backoff = "all" (they
+            # keep the restriction, a guarantee, by default; docs/model.md, "Outage design")
+            user_theta = backoff_user_theta(
+                data.fading, actual[j], geom_u, eps, W[j], M[j], data.sigma2
+            )
+            if data.channel.outage_backoff == "all":
                 eve_theta = backoff_eve_theta(
                     data.fading, actual_e[j], geom_e, eps, data.E, W[j], M[j], data.sigma_e2
                 )

@@ -52,6 +52,7 @@ DESIGNS = ("auto", "nominal", "robust")
 CHANNEL_MODELS = ("los", "rician", "plos")
 RICIAN_K_FORMS = ("fixed", "elevation")
 CHANNEL_DESIGNS = ("los", "mean", "outage")
+OUTAGE_BACKOFFS = ("users", "all")  # what the outage design backs off at the iterate
 
 
 @dataclass(frozen=True)
@@ -247,6 +248,14 @@ class Channel:
         gt=0,
         le=0.5,
         doc='epsilon of the "outage" design: P[R_k < R_min] <= eps, P[C_e,k > R_max] <= eps',
+    )
+    outage_backoff: str = key(
+        "users",
+        id_default="users",
+        choices=OUTAGE_BACKOFFS,
+        doc='what the "outage" design backs off to its 0.7 eps quantile at the iterate: "users" '
+        '(the eavesdroppers keep the restriction, a guarantee for any beams) or "all" (the '
+        "eavesdroppers too: less conservative, no guarantee)",
     )
     draws: int = key(
         300,

@@ -18,7 +18,7 @@ That is the restriction. The design then backs the users' part of it off at the 
 theta_k E[h_k h_k^H], with theta_k the largest in [0, 1] whose design-side SINR at the iterate
 is at most the BACKOFF_SHARE * eps quantile of the SINR on Monte Carlo draws: the users' rates
 are then that quantile at the iterate, not a bound elsewhere. The eavesdroppers keep the
-restriction (:func:`backoff_eve_theta` is their back-off, not used by the design).
+restriction unless ``channel.outage_backoff = "all"`` (:func:`backoff_eve_theta`).
 
 The "los" design gives L = U = h_los h_los^H (the paper); "mean" gives L = U = E[h h^H].
 The matrices per model are each model's ``outage_grams`` (Rician: a noncentral chi-square
