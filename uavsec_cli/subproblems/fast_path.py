@@ -319,11 +319,12 @@ def set_value(param: cp.Parameter, value) -> None:
     or a nonneg value below -GENERAL_PROJECTION_TOL raise ValueError as cvxpy
     does. Any other attribute is left to cvxpy's own setter.
     """
-    kind = _KIND.get(param.id)
+    kind = getattr(param, "_uavsec_kind", None)
     if kind is None:  # a parameter's attributes are fixed when it is made: decided once
         attrs = param.attributes
         own = param.sparse_idx is not None or any(attrs.get(a) for a in _CVXPY_CHECKS)
-        kind = _KIND[param.id] = _OWN if own else (_NONNEG if attrs.get("nonneg") else _PLAIN)
+        kind = _OWN if own else (_NONNEG if attrs.get("nonneg") else _PLAIN)
+        param._uavsec_kind = kind  # type: ignore[attr-defined]  # kept with the parameter
     if kind == _OWN:
         param.value = value
         return
@@ -337,8 +338,7 @@ def set_value(param: cp.Parameter, value) -> None:
     param._value = arr
 
 
-_OWN, _PLAIN, _NONNEG = 0, 1, 2
-_KIND: dict[int, int] = {}  # cvxpy's parameter id (unique in a process) -> how set_value sets it
+_OWN, _PLAIN, _NONNEG = 0, 1, 2  # how set_value sets a parameter: cvxpy's setter, plain, nonneg
 
 
 # ----------------------------------------------------------------------------- 5. parameters -> data
@@ -624,10 +624,11 @@ class DirectClarabel:
             for v in self.vars:
                 v[0].save_value(_primal_value(x, *v))
             problem._value = float(result.obj_val) + offset
-        elif status in cp.settings.INF_OR_UNB:
+        elif status in cp.settings.INF_OR_UNB:  # as cvxpy's failure_solution and unpack
             for var, *_ in self.vars:
                 var.save_value(None)
-            problem._value = float(result.obj_val) + offset
+            infeasible = status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+            problem._value = float(np.inf if infeasible else -np.inf)  # type: ignore[assignment]
         else:  # what cvxpy's unpack refuses
             raise ValueError(f"Cannot unpack invalid solution: {status}")
         problem._status = status
