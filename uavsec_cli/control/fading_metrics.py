@@ -15,17 +15,9 @@ import numpy as np
 
 from ..model.channel import channel_rows
 from ..model.fading import draw_slot, evaluate_slot, fading_rng, node_geometry
+from ..model.fading.evaluate import USER_COLUMNS
 from ..model.fading.registry import is_deterministic
 from ..problem.case_data import CaseData
-
-USER_COLUMNS = (
-    "ergodic_rate_bps_hz",
-    "ergodic_eve_rate_bps_hz",
-    "ergodic_secrecy_bps_hz",
-    "secrecy_outage_prob",
-    "rate_outage_prob",
-    "eve_outage_prob",
-)
 
 
 def evaluates(data: CaseData) -> bool:

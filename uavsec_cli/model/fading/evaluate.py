@@ -31,6 +31,17 @@ def fading_rng(seed: int, slot: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence((int(seed), FADING_STREAM, int(slot))))
 
 
+# The users-table columns of a faded slot, one per user: SlotFading's fields of those names.
+USER_COLUMNS = (
+    "ergodic_rate_bps_hz",
+    "ergodic_eve_rate_bps_hz",
+    "ergodic_secrecy_bps_hz",
+    "secrecy_outage_prob",
+    "rate_outage_prob",
+    "eve_outage_prob",
+)
+
+
 @dataclass(frozen=True)
 class SlotFading:
     """Per user (K,): the ``users`` columns of one slot."""
@@ -45,17 +56,7 @@ class SlotFading:
 
     def user_columns(self, k: int) -> dict:
         """User k's columns as a ``users`` row fragment."""
-        return {
-            name: float(getattr(self, name)[k])
-            for name in (
-                "ergodic_rate_bps_hz",
-                "ergodic_eve_rate_bps_hz",
-                "ergodic_secrecy_bps_hz",
-                "secrecy_outage_prob",
-                "rate_outage_prob",
-                "eve_outage_prob",
-            )
-        }
+        return {name: float(getattr(self, name)[k]) for name in USER_COLUMNS}
 
 
 def draw_slot(
