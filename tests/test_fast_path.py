@@ -1,4 +1,4 @@
-"""uavsec_cli.subproblems.fast_path, the one module that uses cvxpy's internals, against cvxpy's own path.
+"""uavsec_cli.subproblems.fast_path and .solving, the modules that use cvxpy's internals, against cvxpy's own path.
 
 - the one-pass cone restructuring compiles to cvxpy's own data, on every subproblem;
 - the Clarabel attempt on compiled data gives what ``problem.solve()`` gives, on every subproblem;
@@ -20,7 +20,7 @@ from uavsec_cli.control.alternating import method_classes
 from uavsec_cli.control.initial import initial_iterate
 from uavsec_cli.problem.case_data import case_data
 from uavsec_cli.scenario.schema import Scenario
-from uavsec_cli.subproblems import base, fast_path
+from uavsec_cli.subproblems import base, fast_path, solving
 from uavsec_cli.subproblems.trajectory import TrajectoryProblem
 
 SLOTS = 3
@@ -141,7 +141,7 @@ def test_the_clarabel_attempt_matches_cvxpys_own_solve(data, cls):
     sub = _build(cls, data)
     sub._set(initial_iterate(data.start, data, SLOTS), data)
     opts = base.ATTEMPTS[0][1]
-    solve_time = fast_path.solve_attempt(sub.problem, "CLARABEL", opts, False)
+    solve_time = solving.solve_attempt(sub.problem, "CLARABEL", opts, False)
     ours = {v.id: v.value for v in sub.problem.variables()}
     status, value = sub.problem.status, sub.problem.value
     sub.problem.solve(solver="CLARABEL", warm_start=False, **opts)
@@ -214,7 +214,7 @@ def test_the_direct_clarabel_data_are_the_chain_s_bit_for_bit(data, cls):
     sub = _build(cls, data)
     first = initial_iterate(data.start, data, SLOTS)
     moved = dataclasses.replace(first, q=first.q + np.array([150.0, -40.0, 10.0]))
-    direct = fast_path.direct_solver(sub.problem)
+    direct = solving.direct_solver(sub.problem)
     assert direct.ok, "this subproblem takes cvxpy's chain on every solve"
     for it in (first, moved, first):
         sub._set(it, data)
@@ -229,10 +229,10 @@ def test_the_direct_clarabel_data_are_the_chain_s_bit_for_bit(data, cls):
         assert np.array(q).tobytes() == theirs[1].tobytes()
         assert np.array(b).tobytes() == theirs[3].tobytes()
         opts = base.ATTEMPTS[0][1]
-        t_direct = fast_path.solve_attempt(sub.problem, "CLARABEL", opts, False)
+        t_direct = solving.solve_attempt(sub.problem, "CLARABEL", opts, False)
         ours = {v.id: v.value for v in sub.problem.variables()}
         status = sub.problem.status
-        fast_path.chain_attempt(sub.problem, opts, False)
+        solving.chain_attempt(sub.problem, opts, False)
         assert t_direct > 0 and status == sub.problem.status == cp.OPTIMAL
         for v in sub.problem.variables():
             assert ours[v.id].tobytes() == np.asarray(v.value).tobytes(), v.name()

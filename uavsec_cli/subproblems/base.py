@@ -15,7 +15,8 @@ import cvxpy as cp
 import numpy as np
 
 from ..problem.planned import splits_signal
-from .fast_path import set_value, solve_attempt
+from .fast_path import set_value
+from .solving import solve_attempt
 
 LN2 = float(np.log(2.0))
 # Ordered attempts: Clarabel (gap and feasibility 1e-7), Clarabel relaxed, Clarabel
